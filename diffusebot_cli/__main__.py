@@ -1,0 +1,3 @@
+from diffusebot_cli.cli import main
+
+main()

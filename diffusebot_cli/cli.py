@@ -1,0 +1,114 @@
+"""The ``diffusebot`` command line: thin Typer commands that parse, load, call one library function, write, report."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from diffusebot_cli import __version__, console
+from diffusebot_cli.errors import DiffusebotError
+
+app = typer.Typer(
+    name="diffusebot",
+    help="Breed soft robots with a physics-augmented diffusion model (DiffuseBot, NeurIPS 2023).",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+# Global options set by the callback and read by commands.
+OPTIONS = {"seed": 0, "debug": False}
+
+RecipeOpt = Annotated[Path | None, typer.Option("--recipe", help="recipe YAML file (default: recipes/<task>.yaml)")]
+ProfileOpt = Annotated[str, typer.Option("--profile", help="recipe profile: quick (CPU-sized) or paper")]
+SetOpt = Annotated[
+    list[str] | None, typer.Option("--set", help="override a recipe key, e.g. --set codesign.mcmc_steps=3")
+]
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"diffusebot {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main_options(
+    seed: Annotated[int, typer.Option("--seed", help="random seed of the run")] = 0,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bars or status lines")] = False,
+    debug: Annotated[bool, typer.Option("--debug", help="show the full traceback of an error")] = False,
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="print the version and exit")
+    ] = False,
+) -> None:
+    """Breed soft robots with a physics-augmented diffusion model."""
+    OPTIONS["seed"], OPTIONS["debug"] = seed, debug
+    console.set_quiet(quiet)
+
+
+def load_task_recipe(task: str, recipe: Path | None, profile: str, sets: list[str] | None):
+    """The resolved recipe of a command's ``--task/--recipe/--profile/--set`` options."""
+    from diffusebot_cli.recipes import load_recipe
+
+    loaded = load_recipe(recipe if recipe is not None else task, profile=profile, overrides=sets or ())
+    if recipe is not None and loaded.task != task.replace("-", "_"):
+        raise DiffusebotError(f"{recipe}: recipe is for task '{loaded.task}', not '{task}'")
+    return loaded
+
+
+@app.command("info")
+def info_command() -> None:
+    """Versions of the key packages, Taichi archs, the torch device, and the shipped weights."""
+    from diffusebot_cli.info import system_info
+
+    for key, value in system_info().items():
+        console.out_console.print(f"[bold]{key:>16}[/]  {value}")
+
+
+@app.command("inspect")
+def inspect_command(
+    path: Annotated[Path, typer.Argument(help="an artifact (.h5), a point cloud (.ply) or a mesh (.stl/.obj)")],
+    as_json: Annotated[bool, typer.Option("--json", help="print the report as JSON")] = False,
+) -> None:
+    """Show what a file holds and whether it is valid."""
+    from diffusebot_cli.info import inspect_file
+
+    report = inspect_file(path)
+    if as_json:
+        typer.echo(json.dumps(report, indent=2, default=str))
+        return
+    for key, value in report.items():
+        if isinstance(value, dict):
+            console.out_console.print(f"[bold]{key}[/]")
+            for sub, item in value.items():
+                console.out_console.print(f"  {sub}: {item}")
+        else:
+            console.out_console.print(f"[bold]{key}[/]: {value}")
+
+
+@app.command("recipe")
+def recipe_command(
+    task: Annotated[str, typer.Argument(help="task name: balancing, landing, crawling, hurdling, gripping, moving_box")],
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Print a task's resolved recipe as YAML, each field with its help text."""
+    from diffusebot_cli.recipes import describe
+
+    typer.echo(describe(load_task_recipe(task, recipe, profile, sets)), nl=False)
+
+
+def main() -> None:
+    """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
+    try:
+        app()
+    except DiffusebotError as exc:
+        if OPTIONS["debug"]:
+            raise
+        console.error(str(exc))
+        sys.exit(2)

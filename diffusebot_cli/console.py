@@ -1,0 +1,92 @@
+"""Terminal output every stage shares: Rich progress bars and status lines, silent when asked.
+
+Progress and status go to stderr so that stdout stays clean for data (``inspect --json``, tables).
+They are silent under ``--quiet`` and when stderr is not a terminal; errors are always printed.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from typing import TypeVar
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+T = TypeVar("T")
+
+_state = {"quiet": False}
+err_console = Console(stderr=True, highlight=False)
+out_console = Console(highlight=False)
+
+
+def set_quiet(quiet: bool) -> None:
+    """Silence progress and status lines for the rest of the process."""
+    _state["quiet"] = quiet
+
+
+def is_quiet() -> bool:
+    """True when progress and status output is suppressed."""
+    return _state["quiet"] or not err_console.is_terminal
+
+
+def status(message: str) -> None:
+    """Print one status line (stderr) unless quiet."""
+    if not is_quiet():
+        err_console.print(message)
+
+
+def error(message: str) -> None:
+    """Print one error line on stderr, always (plain text: a message is never parsed as markup)."""
+    sys.stderr.write(f"error: {' '.join(message.split())}\n")
+    sys.stderr.flush()
+
+
+class _Bar:
+    """Handle returned by :func:`progress`: ``advance`` and ``update(description=...)``."""
+
+    def __init__(self, progress: Progress | None, task_id: int | None):
+        self._progress, self._task = progress, task_id
+
+    def advance(self, n: float = 1) -> None:
+        if self._progress is not None:
+            self._progress.advance(self._task, n)
+
+    def update(self, description: str | None = None, **fields: object) -> None:
+        if self._progress is not None:
+            self._progress.update(self._task, description=description, **fields)
+
+
+@contextmanager
+def progress(description: str, total: float | None) -> Iterator[_Bar]:
+    """A Rich progress bar (no-op when quiet).
+
+    Parameters
+    ----------
+    description : shown left of the bar; ``_Bar.update(description=...)`` changes it (e.g. a live score).
+    total : number of steps, or None for an open-ended spinner.
+    """
+    if is_quiet():
+        yield _Bar(None, None)
+        return
+    columns = [
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+    ]
+    with Progress(*columns, console=err_console, transient=False) as bar:
+        task_id = bar.add_task(description, total=total)
+        yield _Bar(bar, task_id)
+
+
+def track(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:
+    """Iterate with a progress bar."""
+    if total is None and hasattr(items, "__len__"):
+        total = len(items)  # type: ignore[arg-type]
+    with progress(description, total) as bar:
+        for item in items:
+            yield item
+            bar.advance()

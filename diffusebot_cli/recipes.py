@@ -1,0 +1,425 @@
+"""Recipes: every number of a run, as dataclasses loaded from ``recipes/<task>.yaml``.
+
+A recipe file holds the task's fixed setup (the paper appendix "Details in task setup") under
+``setup:`` and per-profile sections under ``profiles: {paper: ..., quick: ...}``. The ``paper``
+profile carries the paper's numbers (Tables 3 and 4); ``quick`` is sized for a 2-core CPU.
+Resolution order: dataclass defaults < ``setup``/profile of the file < ``--set key.path=value``.
+Each field's ``help`` metadata is the text ``diffusebot recipe`` prints beside it.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from diffusebot_cli.errors import RecipeError
+
+RECIPE_DIR = Path(__file__).resolve().parent.parent / "recipes"
+PROFILES = ("quick", "paper")
+TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
+
+
+def _f(default: Any, help: str) -> Any:
+    """A dataclass field with its help text; mutable defaults are copied per instance."""
+    if isinstance(default, (list, dict)) or dataclasses.is_dataclass(default):
+        return field(default_factory=lambda: copy.deepcopy(default), metadata={"help": help})
+    return field(default=default, metadata={"help": help})
+
+
+# --- task setup (paper appendix "Details in task setup") ---------------------------------------
+
+
+@dataclass
+class Segment:
+    """A linear ramp of the per-frame actuation between two frames (zero outside every segment)."""
+
+    start_frame: int = _f(0, "first frame of the ramp")
+    end_frame: int = _f(0, "frame at which the ramp reaches end_values (exclusive)")
+    start_values: list[float] = _f([], "actuation of each actuator at start_frame")
+    end_values: list[float] = _f([], "actuation of each actuator at end_frame")
+
+
+@dataclass
+class ControllerSetup:
+    """The prescribed open-loop controller of a task (fixed during embedding optimisation)."""
+
+    kind: str = _f("none", "none (passive), sine (sum of sines) or sequence (per-frame ramps)")
+    frequency_hz: float = _f(0.0, "sine frequency per actuator, in Hz of simulated time")
+    amplitude: float = _f(0.0, "sine amplitude")
+    phases: list[float] = _f([], "sine phase of each actuator, radians")
+    segments: list[Segment] = _f([], "per-frame ramps of a sequence controller")
+
+
+@dataclass
+class TaskSetup:
+    """Scene and actuator layout common to every task."""
+
+    workspace: list[float] = _f([0.08, 0.08, 0.08], "box the robot geometry is confined to: x length, y height, z width")
+    initial_velocity: list[float] = _f([0.0, 0.0, 0.0], "initial velocity of the robot, units/s")
+    actuator_groups: int = _f(0, "number of k-means actuator groups (0: passive robot)")
+    actuator_axes: str = _f("", "local coordinates clustered by k-means: any of x, y, z ('' when passive)")
+    fibre_direction: list[float] = _f([0.0, 1.0, 0.0], "muscle fibre direction of every actuator")
+    controller: ControllerSetup = _f(ControllerSetup(), "the prescribed controller")
+
+
+@dataclass
+class BalancingSetup(TaskSetup):
+    """Balancing: drop onto a stick-like platform and stay on it; metric IoU of first and last occupancy."""
+
+    platform_size: list[float] = _f([0.02, 0.05, 0.02], "stick-like platform the robot starts on")
+    iou_voxel: float = _f(0.004, "voxel edge of the occupancy grid the IoU is measured on")
+
+
+@dataclass
+class LandingSetup(TaskSetup):
+    """Landing: thrown toward a target; metric exp(-|p_target - p_robot|) at the last frame."""
+
+    target_size: list[float] = _f([0.02, 0.05, 0.02], "landing target block")
+    robot_offset: list[float] = _f([0.08, 0.045, 0.0], "initial robot centre relative to the target top (x right, y up)")
+
+
+@dataclass
+class CrawlingSetup(TaskSetup):
+    """Crawling: start at rest on the ground; metric x distance travelled by the centre of mass."""
+
+
+@dataclass
+class HurdlingSetup(TaskSetup):
+    """Hurdling: an obstacle in front of the robot; metric distance travelled."""
+
+    obstacle_size: list[float] = _f([0.01, 0.03, 0.12], "obstacle box")
+    obstacle_distance: float = _f(0.07, "distance from the robot to the obstacle along +x")
+
+
+@dataclass
+class GrippingSetup(TaskSetup):
+    """Gripping: lift an object below a two-finger gripper; metric vertical lift of the object."""
+
+    object_size: list[float] = _f([0.03, 0.03, 0.03], "the gripped cube")
+    object_below: float = _f(0.08, "distance from the robot down to the object")
+    mirror_finger: bool = _f(True, "the second finger is a mirror copy of the designed one")
+    glued_base: bool = _f(True, "the base is glued to the upper boundary")
+
+
+@dataclass
+class MovingBoxSetup(TaskSetup):
+    """Moving a box: a cube rests on the robot's right end; metric box x displacement."""
+
+    object_size: list[float] = _f([0.03, 0.03, 0.03], "the moved box")
+    object_offset_body_lengths: float = _f(0.5, "box placed this many robot body lengths right of the robot centre")
+
+
+SETUPS: dict[str, type[TaskSetup]] = {
+    "balancing": BalancingSetup,
+    "landing": LandingSetup,
+    "crawling": CrawlingSetup,
+    "hurdling": HurdlingSetup,
+    "gripping": GrippingSetup,
+    "moving_box": MovingBoxSetup,
+}
+
+
+# --- per-profile sections ----------------------------------------------------------------------
+
+
+@dataclass
+class SimConfig:
+    """Differentiable MPM simulation."""
+
+    frames: int = _f(100, "frames per episode (paper: 100)")
+    substeps: int = _f(17, "simulation substeps per frame (paper: 17)")
+    dt: float = _f(5e-4 / 17, "substep time step, s")
+    dx: float = _f(1.0 / 64, "grid cell edge, units")
+    particles_per_cell: int = _f(2, "particles per cell edge: particle spacing is dx / particles_per_cell")
+    youngs_modulus: float = _f(3e4, "Young's modulus of robot material")
+    poisson_ratio: float = _f(0.3, "Poisson ratio")
+    density: float = _f(1e3, "mass density")
+    actuation_strength: float = _f(3e4, "muscle stress scale s in s * a(t) * F d d^T F^T")
+    friction: float = _f(0.5, "Coulomb friction coefficient of ground and colliders")
+    gravity: float = _f(-9.8, "gravity along y")
+    dtype: str = _f("float32", "float32 or float64")
+    arch: str = _f("auto", "auto, cpu or cuda")
+
+
+@dataclass
+class RobotizeConfig:
+    """Point cloud -> robot (paper Sec. 2.3)."""
+
+    grid_resolution: int = _f(64, "DPSR grid resolution per axis")
+    sap_iterations: int = _f(200, "Shape-As-Points Adam iterations")
+    sap_lr: float = _f(2e-3, "Shape-As-Points learning rate")
+    lambda_mesh: float = _f(1.0, "modified Chamfer weight on mesh-to-target distances")
+    lambda_target: float = _f(10.0, "modified Chamfer weight on target-to-mesh distances")
+    inside_weight: float = _f(0.1, "w(v) for target points inside the mesh (1 outside)")
+    kernel_alpha: float = _f(20.0, "alpha of the Gaussian kernel gradient map")
+    normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
+
+
+@dataclass
+class PriorConfig:
+    """Sampling from the diffusion prior."""
+
+    weights: str = _f("", "Point-E/diffusebot weights file; empty: the shipped prior")
+    sampler: str = _f("ddim", "ddpm (ancestral, 1024 steps) or ddim (respaced)")
+    steps: int = _f(64, "sampling steps of the respaced sampler")
+    guidance_scale: float = _f(3.0, "classifier-free guidance scale s (Eq. 2)")
+
+
+@dataclass
+class EmbedOptConfig:
+    """Embedding optimisation (Algorithm 1, Table 3)."""
+
+    epochs: int = _f(100, "epochs of data collection and training")
+    buffer_size: int = _f(60, "capacity of the online dataset D")
+    min_buffer_size: int = _f(60, "samples in D before training starts")
+    samples_per_epoch: int = _f(60, "new samples generated per epoch")
+    train_iters_per_epoch: int = _f(1, "gradient steps on c per epoch")
+    top_k: int = _f(6, "best samples retained by Filter beside the newest")
+    batch_size: int = _f(6, "batch size of the Eq. 5 objective")
+    learning_rate: float = _f(1e-3, "Adam learning rate for c")
+
+
+@dataclass
+class CodesignConfig:
+    """Diffusion as co-design (Algorithm 2, Eq. 6-7, Table 4)."""
+
+    t_max: int = _f(400, "largest diffusion time with co-design steps")
+    t_min: int = _f(0, "smallest diffusion time with co-design steps")
+    delta_t: int = _f(50, "diffusion time between co-design steps")
+    mcmc_steps: int = _f(5, "K, Langevin steps per co-design step")
+    sigma_scale: float = _f(1e-4, "sigma = sigma_scale * beta_t")
+    kappa: float = _f(1e4, "ratio of the simulator gradient to the denoiser score")
+    gamma: float = _f(0.01, "controller learning rate (Eq. 7); 0 for passive tasks")
+    renorm_scale: float = _f(10.0, "gradient renormalisation scale matching it to epsilon's magnitude")
+    reset_controller: bool = _f(False, "reset the controller at each diffusion step instead of inheriting it")
+    finetune_steps: int = _f(0, "controller fine-tuning steps after sampling")
+
+
+@dataclass
+class Recipe:
+    """A resolved recipe: the task, its fixed setup and the chosen profile's sections."""
+
+    task: str
+    profile: str
+    setup: TaskSetup
+    sim: SimConfig = field(default_factory=SimConfig)
+    robotize: RobotizeConfig = field(default_factory=RobotizeConfig)
+    prior: PriorConfig = field(default_factory=PriorConfig)
+    embed_opt: EmbedOptConfig = field(default_factory=EmbedOptConfig)
+    codesign: CodesignConfig = field(default_factory=CodesignConfig)
+
+
+SECTIONS: dict[str, type] = {
+    "sim": SimConfig,
+    "robotize": RobotizeConfig,
+    "prior": PriorConfig,
+    "embed_opt": EmbedOptConfig,
+    "codesign": CodesignConfig,
+}
+
+
+# --- loading and type checking -----------------------------------------------------------------
+
+
+def _coerce(value: Any, hint: Any, key: str) -> Any:
+    """Return ``value`` as type ``hint`` or raise RecipeError naming ``key``."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        for arg in typing.get_args(hint):
+            if arg is type(None) and value is None:
+                return None
+        inner = [a for a in typing.get_args(hint) if a is not type(None)]
+        return _coerce(value, inner[0], key)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise RecipeError(f"recipe key '{key}' must be a mapping, got {type(value).__name__}")
+        return _build(hint, value, key)
+    if origin is list:
+        (item,) = typing.get_args(hint)
+        if not isinstance(value, list):
+            raise RecipeError(f"recipe key '{key}' must be a list, got {value!r}")
+        return [_coerce(v, item, f"{key}[{i}]") for i, v in enumerate(value)]
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise RecipeError(f"recipe key '{key}' must be true or false, got {value!r}")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise RecipeError(f"recipe key '{key}' must be an integer, got {value!r}")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise RecipeError(f"recipe key '{key}' must be a number, got {value!r}")
+        return float(value)
+    if hint is str:
+        if not isinstance(value, str):
+            raise RecipeError(f"recipe key '{key}' must be a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported recipe field type {hint!r} at {key}")
+
+
+def _build(cls: type, values: dict[str, Any], prefix: str) -> Any:
+    """Instantiate dataclass ``cls`` from ``values``, refusing unknown keys and wrong types."""
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    kwargs = {}
+    for key, value in values.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if key not in names:
+            raise RecipeError(f"unknown recipe key '{path}'")
+        kwargs[key] = _coerce(value, hints[key], path)
+    return cls(**kwargs)
+
+
+def _merge(base: dict[str, Any], update: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in update.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _apply_override(tree: dict[str, Any], override: str) -> None:
+    if "=" not in override:
+        raise RecipeError(f"override '{override}' must look like key.path=value")
+    path, text = override.split("=", 1)
+    keys = path.strip().split(".")
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        raise RecipeError(f"override '{override}': value is not valid YAML") from None
+    node = tree
+    for key in keys[:-1]:
+        node = node.setdefault(key, {})
+        if not isinstance(node, dict):
+            raise RecipeError(f"override '{override}': '{key}' is not a section")
+    node[keys[-1]] = value
+
+
+def recipe_path(task_or_path: str | Path) -> Path:
+    """The recipe file of a task name, or the given path."""
+    candidate = Path(task_or_path)
+    if candidate.suffix in (".yaml", ".yml"):
+        if not candidate.exists():
+            raise RecipeError(f"{candidate}: no such recipe file")
+        return candidate
+    name = str(task_or_path).replace("-", "_")
+    if name not in TASKS:
+        raise RecipeError(f"unknown task '{task_or_path}' (expected one of {', '.join(TASKS)})")
+    return RECIPE_DIR / f"{name}.yaml"
+
+
+def load_recipe(task_or_path: str | Path, profile: str = "quick", overrides: list[str] | tuple[str, ...] = ()) -> Recipe:
+    """Load, merge and type-check a recipe.
+
+    Parameters
+    ----------
+    task_or_path : a task name (``crawling``) or a recipe ``.yaml`` path.
+    profile : ``quick`` or ``paper``.
+    overrides : ``key.path=value`` strings (YAML values), e.g. ``codesign.mcmc_steps=3``.
+    """
+    path = recipe_path(task_or_path)
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise RecipeError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    if not isinstance(raw, dict):
+        raise RecipeError(f"{path}: a recipe must be a mapping")
+    unknown = set(raw) - {"task", "setup", "profiles"}
+    if unknown:
+        raise RecipeError(f"{path}: unknown recipe key '{sorted(unknown)[0]}'")
+    task = raw.get("task")
+    if task not in SETUPS:
+        raise RecipeError(f"{path}: 'task' must be one of {', '.join(TASKS)}, got {task!r}")
+    profiles = raw.get("profiles") or {}
+    if profile not in profiles:
+        raise RecipeError(f"{path}: no profile '{profile}' (has {', '.join(profiles) or 'none'})")
+    tree: dict[str, Any] = {"setup": raw.get("setup") or {}}
+    tree = _merge(tree, profiles[profile] or {})
+    for override in overrides:
+        _apply_override(tree, override)
+    unknown = set(tree) - {"setup", *SECTIONS}
+    if unknown:
+        raise RecipeError(f"unknown recipe key '{sorted(unknown)[0]}'")
+    sections = {name: _build(cls, tree.get(name) or {}, name) for name, cls in SECTIONS.items()}
+    recipe = Recipe(task=task, profile=profile, setup=_build(SETUPS[task], tree["setup"], "setup"), **sections)
+    check_recipe(recipe)
+    return recipe
+
+
+def check_recipe(recipe: Recipe) -> None:
+    """Refuse values that type-check but make no sense, naming the field."""
+    rules: list[tuple[bool, str]] = [
+        (recipe.sim.frames > 0, "sim.frames must be positive"),
+        (recipe.sim.substeps > 0, "sim.substeps must be positive"),
+        (recipe.sim.dt > 0, "sim.dt must be positive"),
+        (recipe.sim.dx > 0, "sim.dx must be positive"),
+        (recipe.sim.dtype in ("float32", "float64"), "sim.dtype must be float32 or float64"),
+        (recipe.sim.arch in ("auto", "cpu", "cuda"), "sim.arch must be auto, cpu or cuda"),
+        (recipe.prior.sampler in ("ddpm", "ddim"), "prior.sampler must be ddpm or ddim"),
+        (recipe.prior.steps > 0, "prior.steps must be positive"),
+        (recipe.embed_opt.top_k <= recipe.embed_opt.buffer_size, "embed_opt.top_k must not exceed embed_opt.buffer_size"),
+        (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
+        (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),
+        (recipe.codesign.t_min <= recipe.codesign.t_max, "codesign.t_min must not exceed codesign.t_max"),
+        (recipe.codesign.delta_t > 0, "codesign.delta_t must be positive"),
+        (len(recipe.setup.workspace) == 3, "setup.workspace must have 3 entries"),
+        (len(recipe.setup.initial_velocity) == 3, "setup.initial_velocity must have 3 entries"),
+        (set(recipe.setup.actuator_axes) <= set("xyz"), "setup.actuator_axes may only contain x, y, z"),
+    ]
+    for ok, message in rules:
+        if not ok:
+            raise RecipeError(f"recipe {recipe.task}/{recipe.profile}: {message}")
+
+
+def recipe_to_dict(recipe: Recipe) -> dict[str, Any]:
+    """The resolved recipe as plain data (what artifacts store as ``config``)."""
+    return dataclasses.asdict(recipe)
+
+
+def recipe_from_dict(config: dict[str, Any]) -> Recipe:
+    """Rebuild a recipe stored in an artifact's ``config``."""
+    try:
+        task, profile = config["task"], config["profile"]
+    except (KeyError, TypeError):
+        raise RecipeError("stored config has no task/profile") from None
+    if task not in SETUPS:
+        raise RecipeError(f"stored config names unknown task {task!r}")
+    sections = {name: _build(cls, config.get(name) or {}, name) for name, cls in SECTIONS.items()}
+    return Recipe(task=task, profile=profile, setup=_build(SETUPS[task], config.get("setup") or {}, "setup"), **sections)
+
+
+def describe(recipe: Recipe) -> str:
+    """The resolved recipe as commented YAML: each field followed by its help text."""
+    lines = [f"task: {recipe.task}", f"profile: {recipe.profile}"]
+
+    def walk(obj: Any, indent: int) -> None:
+        pad = "  " * indent
+        for f in dataclasses.fields(obj):
+            value = getattr(obj, f.name)
+            help_text = f.metadata.get("help", "")
+            if dataclasses.is_dataclass(value):
+                lines.append(f"{pad}{f.name}:  # {help_text}")
+                walk(value, indent + 1)
+            elif isinstance(value, list) and value and dataclasses.is_dataclass(value[0]):
+                lines.append(f"{pad}{f.name}:  # {help_text}")
+                for item in value:
+                    text = yaml.safe_dump(dataclasses.asdict(item), default_flow_style=True, width=200).strip()
+                    lines.append(f"{pad}  - {text}")
+            else:
+                text = yaml.safe_dump(value, default_flow_style=True, width=200).strip().removesuffix("...").strip()
+                lines.append(f"{pad}{f.name}: {text}  # {help_text}")
+
+    for name in ("setup", *SECTIONS):
+        lines.append(f"{name}:")
+        walk(getattr(recipe, name), 1)
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,55 @@
+# Recipe for the balancing task. `diffusebot recipe balancing` prints it resolved, with help text.
+task: balancing
+setup:
+  # Appendix: robot on a 0.02 x 0.05 x 0.02 stick, initial upward velocity 0.5, passive.
+  workspace: [0.08, 0.08, 0.08]
+  initial_velocity: [0.0, 0.5, 0.0]
+  platform_size: [0.02, 0.05, 0.02]
+  actuator_groups: 0
+  actuator_axes: ""
+  controller: {kind: none}
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 600
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 12
+      batch_size: 6
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 3
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.0
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 100
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.0
+      renorm_scale: 10.0

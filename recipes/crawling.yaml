@@ -1,0 +1,60 @@
+# Recipe for the crawling task. `diffusebot recipe crawling` prints it resolved, with help text.
+task: crawling
+setup:
+  # Appendix: at rest on the ground; 4 k-means groups on the xz plane, fibres parallel to gravity;
+  # four sines at 30 Hz, amplitude 0.3, phases 0.5pi, 1.5pi, 0, pi.
+  workspace: [0.08, 0.08, 0.08]
+  initial_velocity: [0.0, 0.0, 0.0]
+  actuator_groups: 4
+  actuator_axes: xz
+  fibre_direction: [0.0, 1.0, 0.0]
+  controller:
+    kind: sine
+    frequency_hz: 30.0
+    amplitude: 0.3
+    phases: [1.5707963267948966, 4.71238898038469, 0.0, 3.141592653589793]
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 60
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 6
+      batch_size: 6
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 5
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.01
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 100
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.01
+      renorm_scale: 10.0

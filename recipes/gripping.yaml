@@ -1,0 +1,66 @@
+# Recipe for the gripping task. `diffusebot recipe gripping` prints it resolved, with help text.
+task: gripping
+setup:
+  # Appendix: a 0.03 cube 0.08 below the gripper; the design is one finger in a 0.06 x 0.08 x 0.12
+  # workspace, the other is its mirror copy, the base is glued to the upper boundary; 2 groups along x
+  # (outer, inner), fibres parallel to gravity; (outer, inner) ramps (0, 0) -> (0, 1) over frames 0-50,
+  # then (1, 0) -> (0, 0) over frames 50-100.
+  workspace: [0.06, 0.08, 0.12]
+  initial_velocity: [0.0, 0.0, 0.0]
+  object_size: [0.03, 0.03, 0.03]
+  object_below: 0.08
+  mirror_finger: true
+  glued_base: true
+  actuator_groups: 2
+  actuator_axes: x
+  fibre_direction: [0.0, 1.0, 0.0]
+  controller:
+    kind: sequence
+    segments:
+      - {start_frame: 0, end_frame: 50, start_values: [0.0, 0.0], end_values: [0.0, 1.0]}
+      - {start_frame: 50, end_frame: 100, start_values: [1.0, 0.0], end_values: [0.0, 0.0]}
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 60
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 6
+      batch_size: 6
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 5
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 100
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0

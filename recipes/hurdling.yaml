@@ -1,0 +1,62 @@
+# Recipe for the hurdling task. `diffusebot recipe hurdling` prints it resolved, with help text.
+task: hurdling
+setup:
+  # Appendix: a 0.01 x 0.03 x 0.12 obstacle 0.07 in front of the robot; 2 groups along x, fibres
+  # parallel to gravity; actuation ramps from (0, 0) to (1.0, 0.3) over frames 0-30, zero afterwards
+  # (first value: the actuator closer to the obstacle).
+  workspace: [0.08, 0.08, 0.08]
+  initial_velocity: [0.0, 0.0, 0.0]
+  obstacle_size: [0.01, 0.03, 0.12]
+  obstacle_distance: 0.07
+  actuator_groups: 2
+  actuator_axes: x
+  fibre_direction: [0.0, 1.0, 0.0]
+  controller:
+    kind: sequence
+    segments:
+      - {start_frame: 0, end_frame: 30, start_values: [0.0, 0.0], end_values: [1.0, 0.3]}
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 600
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 6
+      batch_size: 6
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 5
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 100
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0

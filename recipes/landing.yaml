@@ -1,0 +1,57 @@
+# Recipe for the landing task. `diffusebot recipe landing` prints it resolved, with help text.
+task: landing
+setup:
+  # Appendix: robot 0.08 right of and 0.045 above a 0.02 x 0.05 x 0.02 target,
+  # initial velocity 0.5 to the right, passive.
+  workspace: [0.08, 0.08, 0.08]
+  initial_velocity: [0.5, 0.0, 0.0]
+  target_size: [0.02, 0.05, 0.02]
+  robot_offset: [0.08, 0.045, 0.0]
+  actuator_groups: 0
+  actuator_axes: ""
+  controller: {kind: none}
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 600
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 12
+      batch_size: 6
+    codesign:
+      t_max: 150
+      t_min: 0
+      delta_t: 25
+      mcmc_steps: 3
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.0
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 150
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.0
+      renorm_scale: 10.0

@@ -1,0 +1,62 @@
+# Recipe for the moving box task. `diffusebot recipe moving_box` prints it resolved, with help text.
+task: moving_box
+setup:
+  # Appendix: a 0.03 cube on the robot's right end (half a body length right of its centre), to be
+  # moved left; 0.16 x 0.06 x 0.06 workspace; 2 groups along y, fibres parallel to the ground;
+  # (lower, upper) ramps (0, 0) -> (1, 0) over the whole episode.
+  workspace: [0.16, 0.06, 0.06]
+  initial_velocity: [0.0, 0.0, 0.0]
+  object_size: [0.03, 0.03, 0.03]
+  object_offset_body_lengths: 0.5
+  actuator_groups: 2
+  actuator_axes: y
+  fibre_direction: [1.0, 0.0, 0.0]
+  controller:
+    kind: sequence
+    segments:
+      - {start_frame: 0, end_frame: 100, start_values: [0.0, 0.0], end_values: [1.0, 0.0]}
+
+profiles:
+  paper:
+    # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 128}
+    prior: {sampler: ddim, steps: 64}
+    embed_opt:
+      buffer_size: 60
+      min_buffer_size: 60
+      samples_per_epoch: 60
+      train_iters_per_epoch: 1
+      top_k: 6
+      batch_size: 6
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 5
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0
+  quick:
+    # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
+    sim: {frames: 100, substeps: 17}
+    robotize: {grid_resolution: 64}
+    prior: {sampler: ddim, steps: 32}
+    embed_opt:
+      epochs: 10
+      buffer_size: 24
+      min_buffer_size: 8
+      samples_per_epoch: 8
+      train_iters_per_epoch: 4
+      top_k: 4
+      batch_size: 4
+    codesign:
+      t_max: 400
+      t_min: 0
+      delta_t: 100
+      mcmc_steps: 2
+      sigma_scale: 1.0e-4
+      kappa: 1.0e+4
+      gamma: 0.001
+      renorm_scale: 10.0
