@@ -103,6 +103,27 @@ def recipe_command(
     typer.echo(describe(load_task_recipe(task, recipe, profile, sets)), nl=False)
 
 
+@app.command("robotize")
+def robotize_command(
+    task: Annotated[str, typer.Option("--task", help="task whose workspace, lattice and actuators to use")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="robot artifact to write (.h5)")] = Path("robot.h5"),
+    mesh: Annotated[Path | None, typer.Option("--mesh", help="watertight STL/OBJ/PLY mesh")] = None,
+    primitive: Annotated[str | None, typer.Option("--primitive", help="box, sphere or quadruped")] = None,
+    png: Annotated[Path | None, typer.Option("--png", help="also save a picture coloured by actuator")] = None,
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Turn a mesh or a primitive into a simulatable robot (solid particles, actuators, stiffness)."""
+    from diffusebot_cli.robotize.api import robotize_to_files
+
+    loaded = load_task_recipe(task, recipe, profile, sets)
+    written = robotize_to_files(loaded, output, mesh=mesh, primitive=primitive, png=png, seed=OPTIONS["seed"])
+    for path, robot in written:
+        groups = int(robot.actuator.max()) + 1
+        console.status(f"wrote {path}: {len(robot.positions)} particles, {groups} actuator groups")
+
+
 def main() -> None:
     """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
     try:

@@ -44,7 +44,7 @@ def kmeans(x: np.ndarray, k: int, *, seed: int = 0, iters: int = 100, restarts: 
                 break
             cent = new
         inertia = float(np.min(((x[:, None, :] - cent[None]) ** 2).sum(-1), axis=1).sum())
-        if inertia < best_inertia - 1e-12 * max(1.0, best_inertia):
+        if best is None or inertia < best_inertia * (1 - 1e-9):
             best, best_inertia = cent, inertia
     return best
 
