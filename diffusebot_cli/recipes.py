@@ -255,6 +255,12 @@ def _coerce(value: Any, hint: Any, key: str) -> Any:
             raise RecipeError(f"recipe key '{key}' must be an integer, got {value!r}")
         return value
     if hint is float:
+        if isinstance(value, str):
+            # YAML 1.1 reads "1e-4" (no dot) as a string; accept what Python reads as a number.
+            try:
+                value = float(value)
+            except ValueError:
+                pass
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise RecipeError(f"recipe key '{key}' must be a number, got {value!r}")
         return float(value)
