@@ -106,6 +106,8 @@ def recipe_command(
 @app.command("robotize")
 def robotize_command(
     task: Annotated[str, typer.Option("--task", help="task whose workspace, lattice and actuators to use")],
+    source: Annotated[Path | None, typer.Argument(help="samples.h5 or a .ply point cloud")] = None,
+    index: Annotated[int | None, typer.Option("--index", help="robotize only this sample of SOURCE")] = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="robot artifact to write (.h5)")] = Path("robot.h5"),
     mesh: Annotated[Path | None, typer.Option("--mesh", help="watertight STL/OBJ/PLY mesh")] = None,
     primitive: Annotated[str | None, typer.Option("--primitive", help="box, sphere or quadruped")] = None,
@@ -114,11 +116,13 @@ def robotize_command(
     profile: ProfileOpt = "quick",
     sets: SetOpt = None,
 ) -> None:
-    """Turn a mesh or a primitive into a simulatable robot (solid particles, actuators, stiffness)."""
+    """Turn a point cloud, a mesh or a primitive into a simulatable robot (solid particles, actuators, stiffness)."""
     from diffusebot_cli.robotize.api import robotize_to_files
 
     loaded = load_task_recipe(task, recipe, profile, sets)
-    written = robotize_to_files(loaded, output, mesh=mesh, primitive=primitive, png=png, seed=OPTIONS["seed"])
+    written = robotize_to_files(
+        loaded, output, source=source, index=index, mesh=mesh, primitive=primitive, png=png, seed=OPTIONS["seed"]
+    )
     for path, robot in written:
         groups = int(robot.actuator.max()) + 1
         console.status(f"wrote {path}: {len(robot.positions)} particles, {groups} actuator groups")

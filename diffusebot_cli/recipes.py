@@ -160,6 +160,7 @@ class RobotizeConfig:
     inside_weight: float = _f(0.1, "w(v) for target points inside the mesh (1 outside)")
     kernel_alpha: float = _f(20.0, "alpha of the Gaussian kernel gradient map")
     normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
+    dpsr_sigma: float = _f(2.0, "DPSR Gaussian smoothing width, grid cells (SAP's sig)")
 
 
 @dataclass

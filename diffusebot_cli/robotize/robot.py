@@ -29,6 +29,7 @@ class Robot:
     actuator: np.ndarray  # (N,) int32, -1 passive
     fibre: np.ndarray  # (N, 3) float32 unit
     stiffness: np.ndarray  # (N,) float32
+    workspace: np.ndarray  # (3,) the task's workspace extent
     mesh: trimesh.Trimesh | None = None
     source_points: np.ndarray | None = None  # (P, 3) float32, source frame
     normalisation_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -55,6 +56,7 @@ class Robot:
             "task": self.task,
             "normalisation_center": np.asarray(self.normalisation_center, dtype=np.float64),
             "normalisation_scale": float(self.normalisation_scale),
+            "workspace": np.asarray(self.workspace, dtype=np.float64),
             "n_actuators": int(self.actuator.max() + 1) if len(self.actuator) else 0,
         }
 
@@ -94,6 +96,7 @@ def build_robot(
         actuator=actuator,
         fibre=fibre,
         stiffness=stiffness,
+        workspace=np.asarray(setup.workspace, dtype=np.float64),
         mesh=mesh,
         source_points=None if source_points is None else np.asarray(source_points, dtype=np.float32),
         normalisation_center=np.zeros(3) if center is None else np.asarray(center, dtype=np.float64),

@@ -1,0 +1,72 @@
+"""Oriented normals of a surface point cloud: PCA over k nearest neighbours, orientation
+propagated along a minimum spanning tree (Hoppe et al. 1992), outward at the extreme point."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import breadth_first_order, connected_components, minimum_spanning_tree
+from scipy.spatial import cKDTree
+
+
+def pca_normals(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Unoriented unit normals: the least-variance direction of each point's k-neighbourhood.
+
+    Returns
+    -------
+    normals : (P, 3) float64.
+    neighbours : (P, k) int64 indices of each point's neighbours (itself first).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    k = min(k, len(points))
+    _, nbr = cKDTree(points).query(points, k=k)
+    local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
+    cov = np.einsum("pki,pkj->pij", local, local)
+    _, vecs = np.linalg.eigh(cov)  # ascending eigenvalues
+    return vecs[:, :, 0], nbr
+
+
+def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
+    """Flip normals so neighbours agree, walking a minimum spanning tree of the kNN graph.
+
+    Edge cost ``1 - |n_i . n_j|`` makes the walk cross flat regions before creases. Each
+    connected component starts from its largest-x point, whose normal must point along +x
+    (outward: nothing of the shape lies beyond it).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.array(normals, dtype=np.float64, copy=True)
+    n = len(points)
+    rows = np.repeat(np.arange(n), neighbours.shape[1] - 1)
+    cols = neighbours[:, 1:].ravel()
+    cost = 1.0 - np.abs(np.einsum("ij,ij->i", normals[rows], normals[cols])) + 1e-6
+    graph = coo_matrix((cost, (rows, cols)), shape=(n, n)).tocsr()
+    graph = graph.maximum(graph.T)
+    tree = minimum_spanning_tree(graph)
+    tree = tree.maximum(tree.T)
+    n_comp, comp = connected_components(tree, directed=False)
+    for c in range(n_comp):
+        members = np.nonzero(comp == c)[0]
+        root = members[np.argmax(points[members, 0])]
+        if normals[root, 0] < 0:
+            normals[root] = -normals[root]
+        order, pred = breadth_first_order(tree, root, directed=False, return_predecessors=True)
+        for node in order[1:]:
+            if normals[node] @ normals[pred[node]] < 0:
+                normals[node] = -normals[node]
+    return normals
+
+
+def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
+    """Consistently oriented, outward unit normals of a surface point cloud.
+
+    Parameters
+    ----------
+    points : (P, 3) surface points.
+    k : neighbourhood size of the PCA fit.
+
+    Returns
+    -------
+    (P, 3) float64 unit normals.
+    """
+    normals, nbr = pca_normals(points, k)
+    return orient_normals(points, normals, nbr)

@@ -1,0 +1,82 @@
+"""Point cloud (a diffusion sample x0_hat) -> robot: the full robotizing of paper Sec. 2.3.
+
+normalise into the workspace -> PCA normals -> DPSR -> Shape-As-Points (modified Chamfer) ->
+marching cubes, largest component -> solid particles on the lattice -> k-means actuators.
+The returned :class:`Robot` keeps the source points and the normalisation, which is all that
+:func:`~diffusebot_cli.robotize.gradmap.solid_from_sample` needs to carry d loss / d solid back
+to d loss / d x0_hat.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.recipes import Recipe
+from diffusebot_cli.robotize.normals import estimate_normals
+from diffusebot_cli.robotize.primitives import fit_to_workspace
+from diffusebot_cli.robotize.robot import Robot, build_robot
+from diffusebot_cli.robotize.sap import shape_as_points, single_thread
+
+# The workspace spans this fraction of DPSR's periodic unit cube, leaving a margin so the
+# smoothed field of one side does not wrap around onto the other.
+DOMAIN_FILL = 0.8
+MIN_POINTS = 32
+
+
+def check_points(points: np.ndarray, where: str) -> np.ndarray:
+    """A (P, 3) finite float64 cloud with enough points and extent in all three axes."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise DiffusebotError(f"{where}: expected a (P, 3) point cloud, got shape {points.shape}")
+    if not np.all(np.isfinite(points)):
+        raise DiffusebotError(f"{where}: the point cloud contains NaN or Inf")
+    if len(points) < MIN_POINTS:
+        raise DiffusebotError(f"{where}: {len(points)} points are too few to robotize (need at least {MIN_POINTS})")
+    size = points.max(axis=0) - points.min(axis=0)
+    if size.min() <= 1e-6 * max(size.max(), 1e-300):
+        raise DiffusebotError(f"{where}: the point cloud is flat or degenerate (extent {np.round(size, 6).tolist()})")
+    return points
+
+
+def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point cloud", progress=None) -> Robot:
+    """Turn a surface point cloud into a robot for the recipe's task.
+
+    Parameters
+    ----------
+    points : (P, 3) surface points (x0_hat) in their own frame.
+    recipe : task setup (workspace, actuators), ``robotize`` section (grid, SAP, normals) and
+        ``sim`` (particle spacing, stiffness).
+    where : names the input in error messages.
+    progress : optional callable advanced once per SAP iteration.
+
+    Returns
+    -------
+    The robot, with ``mesh`` (workspace frame), ``source_points`` and the normalisation set.
+    """
+    points = check_points(points, where)
+    cfg = recipe.robotize
+    workspace = np.asarray(recipe.setup.workspace, dtype=np.float64)
+    center, scale = fit_to_workspace(points, workspace)
+    local = (points - center) * scale
+    length = workspace.max() / DOMAIN_FILL  # workspace frame -> DPSR unit cube
+    normals = estimate_normals(local, cfg.normal_neighbours)
+    try:
+        with single_thread():
+            fit = shape_as_points(
+                local / length + 0.5,
+                normals,
+                res=cfg.grid_resolution,
+                sigma=cfg.dpsr_sigma,
+                iterations=cfg.sap_iterations,
+                lr=cfg.sap_lr,
+                lambda_mesh=cfg.lambda_mesh,
+                lambda_target=cfg.lambda_target,
+                inside_weight=cfg.inside_weight,
+                progress=progress,
+            )
+    except DiffusebotError as exc:
+        raise DiffusebotError(f"{where}: {exc}") from None
+    mesh = trimesh.Trimesh((np.asarray(fit.mesh.vertices) - 0.5) * length, fit.mesh.faces, process=False)
+    return build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale)
