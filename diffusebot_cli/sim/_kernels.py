@@ -13,7 +13,6 @@ Kernels are kept small (stress, scatter, grid update, gather) because Taichi's r
 time grows super-linearly with kernel size.
 """
 
-from __future__ import annotations
 
 import taichi as ti
 
@@ -157,15 +156,15 @@ class Kernels:
 
     # ---------------------------------------------------------------- one substep
     @ti.kernel
-    def clear_grid(self, s: ti.i32, ncell: ti.i32):
-        for i in range(ncell):
+    def clear_grid(self, ncell: ti.i32):
+        for s, i in ti.ndrange(self.substeps, ncell):
             self.grid_v_in[s, i] = ti.Vector.zero(float, 3)
             self.grid_m[s, i] = 0.0
 
     @ti.kernel
     def stress(self, s: ti.i32, n: ti.i32):
-        inv_dx = 1.0 / self.dx[None]
         for p in range(n):
+            inv_dx = 1.0 / self.dx[None]
             F = self.F[s, p]
             J = ti.max(F.determinant(), 1e-6)
             I = ti.Matrix.identity(float, 3)
@@ -191,9 +190,11 @@ class Kernels:
 
     @ti.kernel
     def p2g(self, s: ti.i32, n: ti.i32):
-        dims = self.dims[None]
-        dx = self.dx[None]
+        # serial scatter: plain adds beat the CAS loops float atomics compile to on x86 (6x here)
+        ti.loop_config(serialize=True)
         for p in range(n):
+            dims = self.dims[None]
+            dx = self.dx[None]
             base, fx = self._base(self.x[s, p])
             w = _weights(fx)
             mv = self.mass[p] * self.v[s, p]
@@ -208,12 +209,12 @@ class Kernels:
 
     @ti.kernel
     def grid_op(self, s: ti.i32, ncell: ti.i32):
-        dims = self.dims[None]
-        dt = self.dt[None]
-        dx = self.dx[None]
-        mu = self.friction[None]
-        gj = self.ground_j[None]
         for I in range(ncell):
+            dims = self.dims[None]
+            dt = self.dt[None]
+            dx = self.dx[None]
+            mu = self.friction[None]
+            gj = self.ground_j[None]
             m = self.grid_m[s, I]
             out = ti.Vector.zero(float, 3)
             if m > 0:
@@ -251,10 +252,10 @@ class Kernels:
 
     @ti.kernel
     def g2p(self, s: ti.i32, n: ti.i32):
-        dims = self.dims[None]
-        dt = self.dt[None]
-        inv_dx = 1.0 / self.dx[None]
         for p in range(n):
+            dims = self.dims[None]
+            dt = self.dt[None]
+            inv_dx = 1.0 / self.dx[None]
             base, fx = self._base(self.x[s, p])
             w = _weights(fx)
             new_v = ti.Vector.zero(float, 3)
