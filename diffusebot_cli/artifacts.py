@@ -85,6 +85,7 @@ SCHEMA: dict[str, dict[str, DatasetSpec]] = {
         "embedding": _req("float32", ("D",), "the optimised conditioning vector c"),
         "buffer/points": _opt("float32", ("B", "P", 3), "the online dataset D of Algorithm 1: samples"),
         "buffer/scores": _opt("float32", ("B",), "the task score of each buffered sample"),
+        "buffer/order": _opt("int64", ("B",), "arrival order of each buffered sample (larger is newer)"),
     },
     "design": {
         **_ROBOT,
@@ -98,7 +99,7 @@ OPEN_GROUPS: dict[str, tuple[str, ...]] = {
     "samples": (),
     "robot": (),
     "rollout": (),
-    "embedding": ("history/", "rng/"),
+    "embedding": ("history/", "optimizer/"),
     "design": ("controller/", "history/"),
 }
 

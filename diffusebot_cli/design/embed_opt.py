@@ -1,0 +1,245 @@
+"""Embedding optimisation (paper Sec. 2.4, Algorithm 1, Eq. 5, Table 3).
+
+Each epoch draws samples x0 ~ p(x0 | c) from the frozen prior, scores them in the simulator with
+the task's prescribed controller, adds them to the online dataset D (Filter: newest plus top-k),
+and, once D holds ``min_buffer_size`` samples, takes ``train_iters_per_epoch`` Adam steps on the
+denoising loss of Eq. 5 over batches of D, updating only the condition c.
+
+All randomness of epoch e comes from generators seeded with (seed, e, purpose), so a run killed
+after epoch e and resumed from its checkpoint gives the same results as an uninterrupted run.
+Ablations of Table 5: ``mode="finetune"`` trains the prior's weights with c fixed at the null
+condition; ``mode="text"`` fixes c to a prompt's embedding and trains nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from diffusebot_cli import console
+from diffusebot_cli.artifacts import atomic_path, read_artifact, write_artifact
+from diffusebot_cli.design.buffer import Buffer
+from diffusebot_cli.design.evaluate import Evaluator, evaluate_all
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.schedule import Schedule
+from diffusebot_cli.prior.train import denoising_loss
+from diffusebot_cli.prior.weights import load_prior, save_weights
+from diffusebot_cli.recipes import Recipe, recipe_to_dict
+
+MODES = ("embedding", "finetune", "text")
+HISTORY_COLUMNS = ("mean_score", "max_score", "topk_mean_score", "failed", "loss", "wall_s")
+
+
+def epoch_generator(seed: int, epoch: int, purpose: int) -> torch.Generator:
+    """The generator of one (epoch, purpose): counter-based, so no RNG state needs saving."""
+    return torch.Generator().manual_seed(int(np.random.SeedSequence([seed, epoch, purpose]).generate_state(1)[0]))
+
+
+@dataclass
+class EmbedOptState:
+    """Everything a run needs to continue: what ``embedding.h5`` stores each epoch."""
+
+    embedding: np.ndarray
+    buffer: Buffer
+    epochs_done: int = 0
+    history: dict[str, list[float]] = field(default_factory=lambda: {c: [] for c in HISTORY_COLUMNS})
+    optimizer: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def _adam_state(opt: torch.optim.Adam, params: list[torch.Tensor]) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
+    for i, p in enumerate(params):
+        st = opt.state.get(p)
+        if st:
+            out[f"optimizer/{i}/exp_avg"] = st["exp_avg"].detach().numpy().astype(np.float32)
+            out[f"optimizer/{i}/exp_avg_sq"] = st["exp_avg_sq"].detach().numpy().astype(np.float32)
+            out[f"optimizer/{i}/step"] = np.asarray([float(st["step"])], np.float32)
+    return out
+
+
+def _load_adam_state(opt: torch.optim.Adam, params: list[torch.Tensor], saved: dict[str, np.ndarray]) -> None:
+    for i, p in enumerate(params):
+        if f"optimizer/{i}/step" in saved:
+            opt.state[p] = {
+                "step": torch.tensor(float(saved[f"optimizer/{i}/step"][0])),
+                "exp_avg": torch.from_numpy(saved[f"optimizer/{i}/exp_avg"].copy()).reshape(p.shape),
+                "exp_avg_sq": torch.from_numpy(saved[f"optimizer/{i}/exp_avg_sq"].copy()).reshape(p.shape),
+            }
+
+
+def save_state(path: Path, state: EmbedOptState, recipe: Recipe, *, seed: int, mode: str, prompt: str) -> Path:
+    """Write the run state atomically (the checkpoint of every epoch)."""
+    data: dict[str, np.ndarray] = {"embedding": state.embedding.astype(np.float32)}
+    if len(state.buffer):
+        data["buffer/points"] = state.buffer.points
+        data["buffer/scores"] = state.buffer.scores
+        data["buffer/order"] = state.buffer.order
+    if state.epochs_done:
+        for name, values in state.history.items():
+            data[f"history/{name}"] = np.asarray(values, np.float32)
+    data.update(state.optimizer)
+    return write_artifact(
+        path, "embedding", data, config=recipe_to_dict(recipe), seed=seed,
+        attrs={"task": recipe.task, "mode": mode, "prompt": prompt, "epochs_done": state.epochs_done},
+    )
+
+
+def load_state(path: Path, recipe: Recipe, *, mode: str) -> tuple[EmbedOptState, int]:
+    """The state and seed of a checkpoint, refusing one from another task, profile or mode."""
+    art = read_artifact(path, "embedding")
+    if art.attrs.get("mode") != mode or art.config.get("task") != recipe.task:
+        raise DiffusebotError(
+            f"{path}: checkpoint is a {art.attrs.get('mode')} run of {art.config.get('task')}, "
+            f"cannot resume it as a {mode} run of {recipe.task}"
+        )
+    if art.config.get("embed_opt") != recipe_to_dict(recipe)["embed_opt"]:
+        raise DiffusebotError(f"{path}: checkpoint was made with other embed_opt settings; resume with the same recipe")
+    d = art.data
+    if "buffer/points" not in d or "buffer/order" not in d:
+        raise DiffusebotError(f"{path}: checkpoint holds no buffer (not written by embed-opt?)")
+    buffer = Buffer(d["buffer/points"], d["buffer/scores"], d["buffer/order"])
+    history = {c: d[f"history/{c}"].tolist() if f"history/{c}" in d else [] for c in HISTORY_COLUMNS}
+    optimizer = {k: v for k, v in d.items() if k.startswith("optimizer/")}
+    state = EmbedOptState(d["embedding"], buffer, int(art.attrs["epochs_done"]), history, optimizer)
+    return state, int(art.seed or 0)
+
+
+def run_embed_opt(
+    recipe: Recipe,
+    out: Path,
+    evaluator_factory: Callable[[], Evaluator],
+    *,
+    model: torch.nn.Module,
+    seed: int = 0,
+    mode: str = "embedding",
+    prompt_embedding: np.ndarray | None = None,
+    prompt: str = "",
+    resume: bool = False,
+    workers: int = 0,
+    ray_address: str | None = None,
+    stop_after: int | None = None,
+) -> EmbedOptState:
+    """Run Algorithm 1 to ``recipe.embed_opt.epochs`` epochs, checkpointing to ``out`` every epoch.
+
+    Parameters
+    ----------
+    evaluator_factory : builds the evaluator that scores one sample (robotize + simulate).
+    model : the prior; frozen except in ``finetune`` mode, where it is trained in place.
+    mode : ``embedding`` (train c), ``finetune`` (train the prior) or ``text`` (c = prompt, no training).
+    prompt_embedding : the condition of ``text`` mode (also the starting c of ``embedding`` mode if given).
+    resume : continue from the checkpoint at ``out``.
+    stop_after : stop after this many epochs in this call (a test's stand-in for a kill).
+    """
+    if mode not in MODES:
+        raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
+    if mode == "text" and prompt_embedding is None:
+        raise DiffusebotError("--mode text needs --prompt")
+    cfg = recipe.embed_opt
+    cond_dim = model.config.cond_dim
+    schedule = Schedule.cosine()
+    if resume:
+        if not out.exists():
+            raise DiffusebotError(f"{out}: no checkpoint to resume")
+        state, seed = load_state(out, recipe, mode=mode)
+    else:
+        start = np.zeros(cond_dim, np.float32) if prompt_embedding is None else np.asarray(prompt_embedding, np.float32)
+        state = EmbedOptState(start, Buffer.empty(model.config.n_ctx))
+    if state.embedding.shape != (cond_dim,):
+        raise DiffusebotError(f"{out}: embedding has shape {state.embedding.shape}, the prior expects ({cond_dim},)")
+
+    c = torch.tensor(state.embedding, requires_grad=(mode == "embedding"))
+    for p in model.parameters():
+        p.requires_grad_(mode == "finetune")
+    params = [c] if mode == "embedding" else list(model.parameters()) if mode == "finetune" else []
+    opt = torch.optim.Adam(params, lr=cfg.learning_rate) if params else None
+    if opt is not None and resume:
+        if mode == "embedding":
+            _load_adam_state(opt, params, state.optimizer)
+        else:
+            _load_finetuned(out, model, opt)
+
+    epochs_this_call = 0
+    with console.progress(f"embed-opt {recipe.task} ({mode})", cfg.epochs) as bar:
+        bar.advance(state.epochs_done)
+        while state.epochs_done < cfg.epochs:
+            if stop_after is not None and epochs_this_call >= stop_after:
+                break
+            epoch = state.epochs_done
+            started = time.perf_counter()
+            model.eval()
+            # Algorithm 1: generate x0 ~ p(x0 | c) with classifier-free guidance (Eq. 3).
+            x0 = sample(
+                model, c.detach(), n=cfg.samples_per_epoch, steps=recipe.prior.steps, method=recipe.prior.sampler,
+                guidance=recipe.prior.guidance_scale, generator=epoch_generator(seed, epoch, 0),
+            ).x0.numpy().astype(np.float32)
+            # Evaluate with physics-based simulation, then D <- Filter(D u {x0, l}).
+            results = evaluate_all(evaluator_factory, list(x0), workers=workers, ray_address=ray_address,
+                                   description=f"epoch {epoch + 1}: simulating")
+            scores = np.array([r.score for r in results], np.float32)
+            state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
+            loss_value = float("nan")
+            if opt is not None and len(state.buffer) >= cfg.min_buffer_size:
+                loss_value = _train(model, c, opt, state.buffer, cfg.batch_size, cfg.train_iters_per_epoch,
+                                    schedule, epoch_generator(seed, epoch, 1))
+            top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]
+            row = {
+                "mean_score": float(scores.mean()), "max_score": float(scores.max()),
+                "topk_mean_score": float(top.mean()), "failed": float(sum(r.failed for r in results)),
+                "loss": loss_value, "wall_s": time.perf_counter() - started,
+            }
+            for name in HISTORY_COLUMNS:
+                state.history[name].append(row[name])
+            state.embedding = c.detach().numpy().astype(np.float32)
+            state.optimizer = _adam_state(opt, params) if opt is not None and mode == "embedding" else {}
+            state.epochs_done += 1
+            epochs_this_call += 1
+            save_state(out, state, recipe, seed=seed, mode=mode, prompt=prompt)
+            if mode == "finetune":
+                _save_finetuned(out, model, opt, state.epochs_done)
+            bar.update(description=f"embed-opt {recipe.task}: mean {row['mean_score']:.4f} max {row['max_score']:.4f}")
+            bar.advance()
+    return state
+
+
+def _train(
+    model: torch.nn.Module, c: torch.Tensor, opt: torch.optim.Adam, buffer: Buffer, batch_size: int, iters: int,
+    schedule: Schedule, gen: torch.Generator,
+) -> float:
+    """``iters`` Adam steps of Eq. 5 on batches drawn from the buffer; returns the mean loss."""
+    losses = []
+    for _ in range(iters):
+        idx = torch.randint(len(buffer), (batch_size,), generator=gen)
+        x0 = torch.from_numpy(buffer.points[idx.numpy()])
+        t = torch.randint(0, schedule.T, (batch_size,), generator=gen)
+        noise = torch.randn(x0.shape, generator=gen)
+        # Eq. 5: min_c E ||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 over x0 from D (the model's own samples)
+        loss = denoising_loss(model, x0, c.expand(batch_size, -1), t, noise, schedule)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        losses.append(float(loss.detach()))
+    return float(np.mean(losses))
+
+
+def _save_finetuned(out: Path, model: torch.nn.Module, opt: torch.optim.Adam, epochs_done: int) -> None:
+    """The finetune ablation's weights (and optimiser state for resuming) beside the checkpoint."""
+    meta: dict[str, Any] = {"model": model.config.to_dict(), "source": "embed-opt finetune", "epochs": epochs_done}
+    save_weights(out.with_name("finetuned.safetensors"), model.state_dict(), meta)
+    with atomic_path(out.with_name("finetune_optimizer.pt")) as tmp:
+        torch.save(opt.state_dict(), tmp)
+
+
+def _load_finetuned(out: Path, model: torch.nn.Module, opt: torch.optim.Adam) -> None:
+    weights, opt_path = out.with_name("finetuned.safetensors"), out.with_name("finetune_optimizer.pt")
+    if not (weights.exists() and opt_path.exists()):
+        raise DiffusebotError(f"{out.parent}: finetune run has no finetuned.safetensors/finetune_optimizer.pt to resume")
+    trained, _ = load_prior(weights)
+    model.load_state_dict(trained.state_dict())
+    opt.load_state_dict(torch.load(opt_path, weights_only=True))

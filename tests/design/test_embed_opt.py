@@ -1,0 +1,68 @@
+"""Algorithm 1 on a tiny prior and a stand-in analytic task: only c trains, and resume equals no kill."""
+
+import numpy as np
+import pytest
+import torch
+
+from diffusebot_cli.design.embed_opt import load_state, run_embed_opt
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.transformer import PointDiffusionTransformer, TransformerConfig
+from diffusebot_cli.recipes import load_recipe
+
+from .standin import spread_factory
+
+SETTINGS = [
+    "embed_opt.epochs=4", "embed_opt.samples_per_epoch=4", "embed_opt.buffer_size=6", "embed_opt.min_buffer_size=4",
+    "embed_opt.top_k=2", "embed_opt.batch_size=3", "embed_opt.train_iters_per_epoch=2", "embed_opt.learning_rate=0.05",
+    "prior.steps=4",
+]
+
+
+def tiny_prior() -> PointDiffusionTransformer:
+    torch.manual_seed(0)
+    cfg = TransformerConfig(input_channels=3, output_channels=3, n_ctx=16, width=16, layers=1, heads=2, cond_dim=8)
+    model = PointDiffusionTransformer(cfg).eval()
+    torch.nn.init.normal_(model.output_proj.weight, std=0.2)  # Point-E zero-inits it: no gradient to c
+    return model
+
+
+def run(tmp_path, name, **kw):
+    recipe = load_recipe("crawling", "quick", SETTINGS)
+    return run_embed_opt(recipe, tmp_path / name / "embedding.h5", spread_factory, model=tiny_prior(), seed=3, **kw)
+
+
+def test_only_the_embedding_trains(tmp_path):
+    model = tiny_prior()
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    recipe = load_recipe("crawling", "quick", SETTINGS)
+    state = run_embed_opt(recipe, tmp_path / "e.h5", spread_factory, model=model, seed=3)
+    assert all(torch.equal(before[k], v) for k, v in model.state_dict().items())
+    assert np.abs(state.embedding).sum() > 0  # c moved away from the null condition
+    assert state.epochs_done == 4 and len(state.history["mean_score"]) == 4
+    assert all(np.isfinite(state.history["loss"]))  # D reaches min_buffer_size in the first epoch
+    assert len(state.buffer) <= 6 + 2
+
+
+def test_resume_after_interruption_equals_uninterrupted(tmp_path):
+    full = run(tmp_path, "full")
+    run(tmp_path, "killed", stop_after=2)
+    recipe = load_recipe("crawling", "quick", SETTINGS)
+    partial, _ = load_state(tmp_path / "killed" / "embedding.h5", recipe, mode="embedding")
+    assert partial.epochs_done == 2
+    resumed = run(tmp_path, "killed", resume=True)
+    np.testing.assert_array_equal(resumed.embedding, full.embedding)
+    np.testing.assert_array_equal(resumed.buffer.scores, full.buffer.scores)
+    assert resumed.history["mean_score"] == full.history["mean_score"]
+
+
+def test_finetune_trains_weights_not_c(tmp_path):
+    state = run(tmp_path, "ft", mode="finetune")
+    assert np.all(state.embedding == 0)
+    assert (tmp_path / "ft" / "finetuned.safetensors").exists()
+
+
+def test_text_mode_needs_a_prompt_and_resume_needs_a_checkpoint(tmp_path):
+    with pytest.raises(DiffusebotError, match="needs --prompt"):
+        run(tmp_path, "t", mode="text")
+    with pytest.raises(DiffusebotError, match="no checkpoint to resume"):
+        run(tmp_path, "none", resume=True)
