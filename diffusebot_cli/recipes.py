@@ -195,7 +195,7 @@ class CodesignConfig:
     t_min: int = _f(0, "smallest diffusion time with co-design steps")
     delta_t: int = _f(50, "diffusion time between co-design steps")
     mcmc_steps: int = _f(5, "K, Langevin steps per co-design step")
-    sigma_scale: float = _f(1e-4, "sigma = sigma_scale * beta_t")
+    sigma_scale: float = _f(1e-4, "MCMC variance sigma^2 = sigma_scale * beta_t (Table 4: 1e-4 beta)")
     kappa: float = _f(1e4, "ratio of the simulator gradient to the denoiser score")
     gamma: float = _f(0.01, "controller learning rate (Eq. 7); 0 for passive tasks")
     renorm_scale: float = _f(10.0, "gradient renormalisation scale matching it to epsilon's magnitude")

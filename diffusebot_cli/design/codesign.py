@@ -1,0 +1,211 @@
+"""Diffusion as co-design (paper Sec. 2.4, Algorithm 2, Eq. 6-7, appendix Eq. 12-13, Table 4).
+
+The prior's sampler runs from x_T. At the diffusion times t_max, t_max - delta_t, ..., >= t_min
+(each taken at the first sampler step at or below it), K Langevin steps rewrite x_t:
+
+    x0_hat  = (x_t - sqrt(1 - abar_t) eps_hat) / sqrt(abar_t)                     (Eq. 4)
+    g       = dL/dx_t = dL/dsolid . dsolid/dx0_hat . dx0_hat/dx_t                  (Sec. 2.3)
+            (simulator -> Gaussian-kernel map -> 1/sqrt(abar_t), eps held fixed)
+    x_t    <- x_t + sigma^2/2 (score(x_t) - kappa * renorm(g)) + sigma z            (Eq. 6)
+    phi    <- phi - gamma * Adam(dL/dphi)                                           (Eq. 7)
+
+with score(x_t) = -eps_hat / sqrt(1 - abar_t) (the denoiser's score, Eq. 12-13, of which Eq. 6
+writes the epsilon form), renorm(g) = g scaled to ``renorm_scale`` times the RMS of eps_hat (so
+the simulator gradient has epsilon's magnitude, Table 4 "renorm scale"), and the MCMC variance
+sigma^2 = sigma_scale * beta_t (Table 4's "10^-4 beta", a step proportional to beta_t as in the
+ULA samplers the paper follows). The controller step descends the loss (Eq. 7 writes the
+ascent form of the same update) with Adam, whose normalised steps make gamma a learning rate.
+
+Langevin noise comes from its own generator, so the sampler's random stream is untouched: with
+kappa = 0 and gamma = 0 co-design is off and the result equals the plain sampler's for the seed.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from diffusebot_cli import console
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.sampler import GuidedDenoiser, sample
+from diffusebot_cli.prior.schedule import Schedule
+from diffusebot_cli.recipes import CodesignConfig, Recipe
+from diffusebot_cli.robotize.gradmap import solid_from_sample
+from diffusebot_cli.robotize.robot import Robot
+
+
+class Objective(Protocol):
+    """A task's differentiable loss on a robot, with the controller it optimises (Eq. 7)."""
+
+    worst_score: float
+
+    def controller_parameters(self) -> list[torch.Tensor]: ...
+
+    def reset_controller(self) -> None: ...
+
+    def __call__(self, robot: Robot, solid: torch.Tensor) -> tuple[torch.Tensor, float]:
+        """(loss tensor differentiable in ``solid`` and the controller, task score)."""
+        ...
+
+
+Robotizer = Callable[[np.ndarray], Robot]
+
+
+@dataclass
+class CodesignStep:
+    """One co-design step: the diffusion time, the design before it, and its loss and score."""
+
+    t: int
+    x0_hat: np.ndarray
+    loss: float
+    score: float
+
+
+@dataclass
+class CodesignResult:
+    x0: np.ndarray  # (P, 3) the final sample
+    history: list[CodesignStep] = field(default_factory=list)
+    simulations: int = 0  # differentiable simulations run (the budget post-hoc is matched to)
+
+
+def check_codesign(cfg: CodesignConfig) -> None:
+    """Refuse settings Algorithm 2 cannot run, naming the field."""
+    if cfg.mcmc_steps < 0:
+        raise DiffusebotError(f"codesign.mcmc_steps (K) must not be negative, got {cfg.mcmc_steps}")
+    if cfg.t_min > cfg.t_max:
+        raise DiffusebotError(f"codesign.t_min ({cfg.t_min}) must not exceed codesign.t_max ({cfg.t_max})")
+    if cfg.delta_t <= 0:
+        raise DiffusebotError(f"codesign.delta_t must be positive, got {cfg.delta_t}")
+    if cfg.kappa < 0 or cfg.gamma < 0:
+        raise DiffusebotError("codesign.kappa and codesign.gamma must not be negative")
+
+
+def codesign_times(cfg: CodesignConfig) -> list[int]:
+    """t_max, t_max - delta_t, ..., down to t_min (Algorithm 2's "perform co-design" times)."""
+    return list(range(cfg.t_max, cfg.t_min - 1, -cfg.delta_t))
+
+
+class _DesignStepper:
+    """The K Langevin steps of Eq. 6 and the controller updates of Eq. 7 at one diffusion time."""
+
+    def __init__(self, cfg: CodesignConfig, objective: Objective, robotize: Robotizer, alpha: float,
+                 noise: torch.Generator):
+        self.cfg, self.objective, self.robotize, self.alpha, self.noise = cfg, objective, robotize, alpha, noise
+        params = objective.controller_parameters()
+        self.control_opt = torch.optim.Adam(params, lr=cfg.gamma) if params and cfg.gamma > 0 else None
+        self.simulations = 0
+
+    def loss_and_grad(self, x0_hat: torch.Tensor) -> tuple[float, float, torch.Tensor]:
+        """Loss, score and dL/dx0_hat of one design; also accumulates dL/dphi on the controller."""
+        robot = self.robotize(x0_hat.detach().numpy())
+        x0_var = x0_hat.detach().clone().requires_grad_(True)
+        solid = solid_from_sample(x0_var, robot, alpha=self.alpha)
+        loss, score = self.objective(robot, solid)
+        if self.control_opt is not None:
+            self.control_opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.simulations += 1
+        grad = x0_var.grad if x0_var.grad is not None else torch.zeros_like(x0_var)
+        return float(loss.detach()), float(score), grad
+
+    def control_step(self) -> None:
+        # Eq. 7: phi <- phi - gamma * (Adam-normalised) dL/dphi
+        if self.control_opt is not None:
+            self.control_opt.step()
+
+    def langevin(self, x_t: torch.Tensor, eps: torch.Tensor, abar: float, beta: float, grad_xt: torch.Tensor) -> torch.Tensor:
+        """One step of Eq. 6 on a single sample (P, C)."""
+        cfg = self.cfg
+        sigma2 = cfg.sigma_scale * beta
+        g_rms = grad_xt.pow(2).mean().sqrt()
+        eps_rms = eps.pow(2).mean().sqrt()
+        renormed = grad_xt * (cfg.renorm_scale * eps_rms / g_rms) if g_rms > 0 else grad_xt
+        score = -eps / math.sqrt(1.0 - abar)
+        z = torch.randn(x_t.shape, generator=self.noise)
+        return x_t + 0.5 * sigma2 * (score - cfg.kappa * renormed) + math.sqrt(sigma2) * z
+
+
+def run_codesign(
+    recipe: Recipe,
+    model: torch.nn.Module,
+    cond: torch.Tensor | None,
+    objective: Objective,
+    robotize: Robotizer,
+    *,
+    seed: int,
+    extra: Sequence[tuple[torch.Tensor, float]] = (),
+    post_hoc: bool = False,
+) -> CodesignResult:
+    """Sample one design with diffusion as co-design (or with the same budget after sampling).
+
+    Parameters
+    ----------
+    cond : the physics-optimised embedding c (or a text condition); None for unconditional.
+    objective : the task loss with its controller; the controller is updated in place (Eq. 7).
+    robotize : x0_hat (P, 3) -> Robot, the non-differentiable forward of Sec. 2.3.
+    seed : seeds the sampler (x_T and its noise) and, separately, the Langevin noise.
+    extra : further (condition, scale) pairs, e.g. human text feedback composed with c.
+    post_hoc : run plain sampling, then the same number of simulator-gradient steps on x0 (ablation).
+    """
+    cfg = recipe.codesign
+    check_codesign(cfg)
+    schedule = Schedule.cosine()
+    active = (cfg.kappa > 0 or cfg.gamma > 0) and cfg.mcmc_steps > 0
+    times = codesign_times(cfg)
+    pending = list(times)
+    noise = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 1]).generate_state(1)[0]))
+    stepper = _DesignStepper(cfg, objective, robotize, recipe.robotize.kernel_alpha, noise)
+    conds = ([cond] if cond is not None else []) + [c for c, _ in extra]
+    scales = ([recipe.prior.guidance_scale] if cond is not None else []) + [s for _, s in extra]
+    denoise = GuidedDenoiser(model, conds, scales)
+    history: list[CodesignStep] = []
+
+    def design_steps(t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
+        """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
+        abar = float(schedule.alpha_bar[t])
+        beta = float(schedule.betas[t if step_t is None else step_t])
+        tt = torch.full((x_t.shape[0],), float(t))
+        for k in range(cfg.mcmc_steps):
+            if cfg.reset_controller and k == 0:
+                objective.reset_controller()
+            with torch.no_grad():
+                eps = denoise(x_t, tt)
+            # Eq. 4: the predicted clean sample the robot is made from
+            x0_hat = (x_t - math.sqrt(1 - abar) * eps) / math.sqrt(abar)
+            loss, score, g0 = stepper.loss_and_grad(x0_hat[0, :, :3])
+            if k == 0:
+                history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
+            grad_xt = torch.zeros_like(x_t)
+            grad_xt[0, :, :3] = g0 / math.sqrt(abar)  # dx0_hat/dx_t = 1/sqrt(abar_t) (Eq. 4, eps fixed)
+            stepper.control_step()
+            x_t = stepper.langevin(x_t[0], eps[0], abar, beta, grad_xt[0]).unsqueeze(0)
+        return x_t
+
+    def hook(t: int, x_t: torch.Tensor, x0_hat: torch.Tensor) -> torch.Tensor | None:
+        due = [s for s in pending if s >= t]
+        if not due or t < cfg.t_min:
+            return None
+        for s in due:
+            pending.remove(s)
+        return design_steps(t, x_t)
+
+    use_hook = active and not post_hoc
+    steps = recipe.prior.steps
+    with console.progress(f"co-design {recipe.task}", steps) as bar:
+        out = sample(model, cond, n=1, steps=steps, method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
+                     extra=extra, generator=torch.Generator().manual_seed(seed), hook=hook if use_hook else None,
+                     on_step=bar.advance)
+    x0 = out.x0
+    if post_hoc and active:
+        # The same simulator budget after sampling: the co-design steps run on the final sample (t = 0),
+        # each with the step size it would have had inside the diffusion.
+        x = out.x
+        for t in times:
+            x = design_steps(0, x, step_t=t)
+        x0 = x[..., :3]
+    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations)

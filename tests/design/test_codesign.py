@@ -1,0 +1,89 @@
+"""Diffusion as co-design: seeded equivalence at kappa = gamma = 0, a Langevin step that lowers a
+stand-in loss through the whole gradient chain, and bad settings refused by name."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from diffusebot_cli.design.codesign import _DesignStepper, codesign_times, run_codesign
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.schedule import Schedule
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.robotize.points import robotize_points
+
+from .test_embed_opt import tiny_prior
+
+
+class FlatnessObjective:
+    """Stand-in loss var(y) / var(x) of the solid particles: lower is a flatter, wider robot."""
+
+    worst_score = -math.inf
+
+    def __init__(self):
+        self.calls = 0
+
+    def controller_parameters(self):
+        return []
+
+    def reset_controller(self):
+        pass
+
+    def __call__(self, robot, solid):
+        self.calls += 1
+        loss = solid[:, 1].var() / solid[:, 0].var()
+        return loss, -float(loss.detach())
+
+
+def test_kappa_gamma_zero_equals_plain_sampler():
+    model = tiny_prior()
+    recipe = load_recipe("crawling", "quick", ["codesign.kappa=0", "codesign.gamma=0", "prior.steps=8"])
+    cond = torch.randn(8, generator=torch.Generator().manual_seed(1))
+    objective = FlatnessObjective()
+    result = run_codesign(recipe, model, cond, objective, robotize=None, seed=11)
+    plain = sample(model, cond, n=1, steps=8, method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
+                   generator=torch.Generator().manual_seed(11))
+    np.testing.assert_array_equal(result.x0, plain.x0[0].numpy())
+    assert objective.calls == 0 and result.simulations == 0
+
+
+def test_one_langevin_step_lowers_the_loss_through_the_whole_chain():
+    recipe = load_recipe("crawling", "quick", ["robotize.sap_iterations=20",
+                                              "codesign.kappa=1e4", "codesign.sigma_scale=1e-4"])
+    box = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
+    x0 = torch.tensor(box.sample(512, seed=0), dtype=torch.float32)
+
+    def robotize(points):
+        return robotize_points(points, recipe)
+
+    objective = FlatnessObjective()
+    stepper = _DesignStepper(recipe.codesign, objective, robotize, alpha=20.0, noise=torch.Generator().manual_seed(0))
+    schedule = Schedule.cosine()
+    t = 300
+    abar, beta = float(schedule.alpha_bar[t]), float(schedule.betas[t])
+    eps = torch.randn(x0.shape, generator=torch.Generator().manual_seed(2))
+    x_t = math.sqrt(abar) * x0 + math.sqrt(1 - abar) * eps
+    loss0, _, g0 = stepper.loss_and_grad(x0)
+    assert torch.isfinite(g0).all() and g0.abs().sum() > 0
+    new_x_t = stepper.langevin(x_t, eps, abar, beta, g0 / math.sqrt(abar))
+    new_x0 = (new_x_t - math.sqrt(1 - abar) * eps) / math.sqrt(abar)  # Eq. 4 with the same (oracle) eps
+    loss1, _, _ = stepper.loss_and_grad(new_x0)
+    assert loss1 < loss0 - 0.01, (loss0, loss1)
+
+
+def test_codesign_times_follow_table_4():
+    recipe = load_recipe("crawling", "paper")
+    assert codesign_times(recipe.codesign) == [400, 350, 300, 250, 200, 150, 100, 50, 0]
+    assert len(codesign_times(load_recipe("landing", "paper").codesign)) == 7
+
+
+@pytest.mark.parametrize("override, message", [
+    ("codesign.kappa=-1", "kappa and codesign.gamma must not be negative"),
+])
+def test_bad_settings_are_refused(override, message):
+    recipe = load_recipe("crawling", "quick", [override])
+    with pytest.raises(DiffusebotError, match=message):
+        run_codesign(recipe, tiny_prior(), None, FlatnessObjective(), robotize=None, seed=0)
