@@ -1,0 +1,129 @@
+"""``diffusebot table``: the paper's Tables 1, 2 and 5, measured, cached cell by cell.
+
+A table is rows x tasks; a *cell* is the list of scores one method gets on one task. Each cell is
+computed by a row function and cached as JSON in the run folder (``cells/<table>/<row>/<task>.json``)
+the moment it finishes, so a killed run continues where it stopped. The output is Markdown
+(mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from diffusebot_cli import console
+from diffusebot_cli.artifacts import atomic_path
+
+# row function: (task) -> scores of that method on that task
+RowFn = Callable[[str], Sequence[float]]
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """A table's name, caption, and its rows as (label, row function) in display order."""
+
+    name: str
+    caption: str
+    rows: tuple[tuple[str, RowFn], ...]
+    tasks: tuple[str, ...]
+
+
+def _cell_path(folder: Path, table: str, row: str, task: str) -> Path:
+    safe = "".join(ch if ch.isalnum() else "_" for ch in row.lower()).strip("_")
+    return folder / "cells" / table / safe / f"{task}.json"
+
+
+def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], list[float]]:
+    """Every cell of ``spec``, from the cache where present, else computed and cached."""
+    cells: dict[tuple[str, str], list[float]] = {}
+    todo = [(label, fn, task) for label, fn in spec.rows for task in spec.tasks]
+    with console.progress(f"{spec.name}", len(todo)) as bar:
+        for label, fn, task in todo:
+            path = _cell_path(folder, spec.name, label, task)
+            if path.exists():
+                cells[(label, task)] = json.loads(path.read_text())["scores"]
+            else:
+                bar.update(description=f"{spec.name}: {label} / {task}")
+                scores = [float(s) for s in fn(task)]
+                with atomic_path(path) as tmp:
+                    tmp.write_text(json.dumps({"row": label, "task": task, "scores": scores}))
+                cells[(label, task)] = scores
+            bar.advance()
+    return cells
+
+
+def _stats(scores: Sequence[float]) -> tuple[float, float, int]:
+    arr = np.asarray(scores, dtype=np.float64)
+    if len(arr) == 0:
+        return math.nan, math.nan, 0
+    return float(arr.mean()), float(arr.std()), len(arr)
+
+
+def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> str:
+    """The table as Markdown: mean +- std (n) per cell, the best mean per task in bold."""
+    best = {task: max(_stats(cells[(label, task)])[0] for label, _ in spec.rows) for task in spec.tasks}
+    lines = [f"**{spec.name}**: {spec.caption}", "", "| method | " + " | ".join(spec.tasks) + " |",
+             "|---|" + "---|" * len(spec.tasks)]
+    for label, _ in spec.rows:
+        parts = []
+        for task in spec.tasks:
+            mean, std, n = _stats(cells[(label, task)])
+            text = f"{mean:.3f} ± {std:.3f} ({n})"
+            parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
+        lines.append(f"| {label} | " + " | ".join(parts) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def to_csv(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> str:
+    """One line per cell: table, method, task, mean, std, n."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["table", "method", "task", "mean", "std", "n"])
+    for label, _ in spec.rows:
+        for task in spec.tasks:
+            mean, std, n = _stats(cells[(label, task)])
+            writer.writerow([spec.name, label, task, f"{mean:.6g}", f"{std:.6g}", n])
+    return buf.getvalue()
+
+
+def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], list[float]], path: Path) -> Path:
+    """Grouped bars (one group per task, one bar per method) with std error bars."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(spec.tasks), figsize=(3.0 * len(spec.tasks), 3.2), squeeze=False)
+    colors = plt.cm.tab10(np.arange(len(spec.rows)))
+    for ax, task in zip(axes[0], spec.tasks):
+        stats = [_stats(cells[(label, task)]) for label, _ in spec.rows]
+        ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
+        ax.set_title(task)
+        ax.set_xticks([])
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
+    fig.legend(handles, [label for label, _ in spec.rows], loc="lower center", ncol=min(len(spec.rows), 6), fontsize=8)
+    fig.suptitle(f"{spec.name}: {spec.caption}", fontsize=10)
+    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def write_table(spec: TableSpec, folder: Path) -> dict[str, Path]:
+    """Compute (or load) every cell and write ``<name>.md``, ``<name>.csv`` and ``<name>.png`` into ``folder``."""
+    cells = compute_table(spec, folder)
+    slug = spec.name.lower().replace(" ", "")
+    outputs = {"md": folder / f"{slug}.md", "csv": folder / f"{slug}.csv", "png": folder / f"{slug}.png"}
+    for kind, text in (("md", to_markdown(spec, cells)), ("csv", to_csv(spec, cells))):
+        with atomic_path(outputs[kind]) as tmp:
+            tmp.write_text(text)
+    bar_chart(spec, cells, outputs["png"])
+    return outputs
