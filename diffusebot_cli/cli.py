@@ -128,6 +128,68 @@ def robotize_command(
         console.status(f"wrote {path}: {len(robot.positions)} particles, {groups} actuator groups")
 
 
+@app.command("generate")
+def generate_command(
+    prompt: Annotated[str | None, typer.Option("--prompt", help="text prompt, e.g. 'a four-legged animal'")] = None,
+    n: Annotated[int, typer.Option("--n", help="number of samples")] = 4,
+    seed: Annotated[int | None, typer.Option("--seed", help="sampling seed (default: the global --seed)")] = None,
+    steps: Annotated[int, typer.Option("--steps", help="sampler steps (1024 with --sampler ddpm = full)")] = 64,
+    sampler: Annotated[str, typer.Option("--sampler", help="ddim (fast, respaced) or ddpm (ancestral)")] = "ddim",
+    guidance: Annotated[float, typer.Option("--guidance", help="classifier-free guidance scale s (Eq. 3)")] = 3.0,
+    embedding: Annotated[Path | None, typer.Option("--embedding", help="condition from an embedding .h5/.npy")] = None,
+    task: Annotated[str | None, typer.Option("--task", help="use the shipped embedding of this task")] = None,
+    feedback: Annotated[str | None, typer.Option("--feedback", help="human feedback text composed in")] = None,
+    feedback_scale: Annotated[float, typer.Option("--feedback-scale", help="guidance scale of --feedback")] = 1.0,
+    points: Annotated[int | None, typer.Option("--points", help="points per sample (default: the model's)")] = None,
+    weights: Annotated[Path | None, typer.Option("--weights", help="prior weights (.safetensors or Point-E .pt)")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="samples artifact to write (.h5)")] = Path("samples.h5"),
+    ply: Annotated[Path | None, typer.Option("--ply", help="also write one PLY per sample into this folder")] = None,
+    png: Annotated[Path | None, typer.Option("--png", help="also save a PNG sheet of the samples")] = None,
+) -> None:
+    """Sample surface point clouds from the diffusion prior."""
+    from diffusebot_cli.prior.generate import generate_samples, write_generated
+
+    if sampler not in ("ddim", "ddpm"):
+        raise DiffusebotError(f"--sampler must be ddim or ddpm, got '{sampler}'")
+    seed = OPTIONS["seed"] if seed is None else seed
+    with console.progress("sampling", total=steps) as bar:
+        result = generate_samples(prompt, n=n, seed=seed, steps=steps, method=sampler, guidance=guidance,
+                                  embedding=embedding, task=task, feedback=feedback,
+                                  feedback_scale=feedback_scale, weights=weights, n_points=points,
+                                  on_step=bar.advance)
+    path = write_generated(result, output, seed=seed, ply_dir=ply, png=png)
+    console.status(f"wrote {path}: {result.points.shape[0]} samples x {result.points.shape[1]} points "
+                   f"with {result.attrs['model']}")
+
+
+@app.command("train-prior")
+def train_prior_command(
+    recipe: Annotated[Path, typer.Option("--recipe", help="training recipe")] = Path("recipes/prior.yaml"),
+    profile: Annotated[str, typer.Option("--profile", help="full (the shipped prior) or quick (smoke run)")] = "full",
+    sets: SetOpt = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="run folder")] = Path("runs/prior"),
+    resume: Annotated[bool, typer.Option("--resume", help="continue from the run folder's checkpoint")] = False,
+    ship: Annotated[bool, typer.Option("--ship", help="install the EMA weights as the package's prior")] = False,
+) -> None:
+    """Train the point-cloud prior on the procedural shape corpus (checkpoints, EMA, sample sheets)."""
+    from diffusebot_cli.prior.train import load_train_config, train_prior
+    from diffusebot_cli.prior.weights import ship as ship_weights
+
+    cfg = load_train_config(recipe, profile, sets or ())
+    with console.progress("training prior", total=cfg.max_steps) as bar:
+        done = [0]
+
+        def report(step: int, total: int, loss: float, it_s: float) -> None:
+            bar.advance(step - done[0])
+            done[0] = step
+            bar.update(description=f"training prior  loss {loss:.4f}  {it_s:.2f} it/s")
+
+        path = train_prior(cfg, output, resume=resume, progress=report, log=console.status)
+    console.status(f"wrote {path}")
+    if ship:
+        console.status(f"installed {ship_weights(path)}")
+
+
 def main() -> None:
     """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
     try:

@@ -1,0 +1,40 @@
+"""PNG sheets of point clouds (matplotlib, Agg backend: no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+
+def save_sheet(path: Path, points: np.ndarray, titles: Sequence[str] = (), cols: int | None = None,
+               size: float = 2.4, elev: float = 20.0, azim: float = -60.0) -> Path:
+    """Scatter each (P, 3) cloud of ``points`` (S, P, 3) in its own 3D panel, y drawn upward."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = len(points)
+    cols = cols or min(s, 6)
+    rows = int(np.ceil(s / cols))
+    fig = plt.figure(figsize=(size * cols, size * rows))
+    for i, p in enumerate(np.asarray(points)):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+        ax.scatter(p[:, 0], p[:, 2], p[:, 1], s=1.5, c=p[:, 1], cmap="viridis", vmin=-0.5, vmax=0.5)
+        for lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
+            lim(-0.55, 0.55)
+        ax.set_box_aspect((1, 1, 1))
+        ax.view_init(elev, azim)
+        ax.set_axis_off()
+        if i < len(titles):
+            ax.set_title(str(titles[i]), fontsize=7)
+    fig.tight_layout(pad=0.2)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=80)
+    plt.close(fig)
+    tmp.replace(path)
+    return path

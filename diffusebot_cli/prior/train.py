@@ -1,0 +1,260 @@
+"""Training the shipped prior on the procedural shape corpus (``diffusebot train-prior``).
+
+Loss: Eq. 2 (``denoise_objective``), the simple epsilon MSE with t uniform over the T steps;
+the condition is dropped (set to the zero null vector) with probability ``cond_drop`` so the one
+network also gives the unconditional score that classifier-free guidance (Eq. 3) needs.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from ..errors import DiffusebotError
+from ..recipes import RecipeError, _apply_override, _build, _merge
+from .schedule import Schedule
+from .transformer import PointDiffusionTransformer, TransformerConfig
+
+
+@dataclass
+class CorpusConfig:
+    per_family: int = 400
+    points: int = 1024  # stored per shape; each step draws ``TrainConfig.points`` of them
+    seed: int = 0
+
+
+@dataclass
+class ModelConfig:
+    width: int = 128
+    layers: int = 4
+    heads: int = 4
+
+
+@dataclass
+class TrainConfig:
+    """One training run; ``recipes/prior.yaml`` holds the numbers of the shipped prior."""
+
+    corpus: CorpusConfig = field(default_factory=CorpusConfig)
+    model: ModelConfig = field(default_factory=ModelConfig)
+    points: int = 512
+    sample_points: int = 512  # default point count at generation (the model is a set model)
+    batch_size: int = 32
+    lr: float = 5e-4
+    min_lr_frac: float = 0.1
+    weight_decay: float = 0.01
+    warmup_steps: int = 200
+    max_steps: int = 20000
+    max_minutes: float = 0.0  # 0: no wall-clock budget
+    ema_decay: float = 0.999
+    cond_drop: float = 0.1
+    grad_clip: float = 1.0
+    bf16: bool = True
+    threads: int = 1
+    seed: int = 0
+    log_every: int = 25
+    checkpoint_every: int = 250
+    sheet_every: int = 1000
+    sheet_prompts: list[str] = field(default_factory=lambda: [
+        "a four-legged animal", "a six-legged insect", "a ball", "a table", "a spring", "an arch"])
+
+
+def load_train_config(path: Path, profile: str = "full", overrides: list[str] | tuple[str, ...] = ()) -> TrainConfig:
+    """``recipes/prior.yaml``: a ``train:`` base section merged with ``profiles.<profile>``."""
+    path = Path(path)
+    if not path.exists():
+        raise RecipeError(f"{path}: no such recipe file")
+    try:
+        raw = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise RecipeError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    profiles = raw.get("profiles") or {}
+    if profile not in profiles:
+        raise RecipeError(f"{path}: no profile '{profile}' (has {', '.join(profiles) or 'none'})")
+    tree = _merge(raw.get("train") or {}, profiles[profile] or {})
+    for o in overrides:
+        _apply_override(tree, o)
+    corpus = _build(CorpusConfig, tree.pop("corpus", {}) or {}, "corpus")
+    model = _build(ModelConfig, tree.pop("model", {}) or {}, "model")
+    cfg = _build(TrainConfig, tree, "")
+    cfg.corpus, cfg.model = corpus, model
+    if cfg.points > cfg.corpus.points:
+        raise RecipeError(f"{path}: points ({cfg.points}) exceeds corpus.points ({cfg.corpus.points})")
+    return cfg
+
+
+def model_config(cfg: TrainConfig, cond_dim: int) -> TransformerConfig:
+    return TransformerConfig(input_channels=3, output_channels=3, n_ctx=cfg.points, width=cfg.model.width,
+                             layers=cfg.model.layers, heads=cfg.model.heads, cond_dim=cond_dim)
+
+
+def denoising_loss(model, x0: torch.Tensor, cond: torch.Tensor, t: torch.Tensor, noise: torch.Tensor,
+                   schedule: Schedule | None = None) -> torch.Tensor:
+    """E||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 (Eq. 2; Eq. 5 when x0 are the model's own
+    samples and only ``cond`` requires grad, as embedding optimisation does).  ``t`` are
+    original-scale integer timesteps; returns the mean over batch, points and channels."""
+    schedule = schedule or Schedule.cosine()
+    x_t = schedule.q_sample(x0, t, noise)
+    out = model(x_t, t.float(), cond)
+    return torch.mean((out[..., : x0.shape[-1]].float() - noise) ** 2)
+
+
+class EMA:
+    """Exponential moving average of parameters, with the usual warm-up of the decay."""
+
+    def __init__(self, model: torch.nn.Module, decay: float):
+        self.decay = decay
+        self.model = copy.deepcopy(model).eval()
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module, step: int) -> None:
+        d = min(self.decay, (1 + step) / (10 + step))
+        for pe, p in zip(self.model.parameters(), model.parameters()):
+            pe.mul_(d).add_(p.detach(), alpha=1 - d)
+
+
+def _lr_at(cfg: TrainConfig, step: int, elapsed_s: float) -> float:
+    """Linear warm-up, then cosine decay to ``min_lr_frac`` over the budget: whichever of
+    ``max_steps`` or ``max_minutes`` runs out first sets how far along the decay we are."""
+    if step < cfg.warmup_steps:
+        return cfg.lr * (step + 1) / cfg.warmup_steps
+    frac = step / cfg.max_steps
+    if cfg.max_minutes > 0:
+        frac = max(frac, elapsed_s / (60 * cfg.max_minutes))
+    frac = min(frac, 1.0)
+    return cfg.lr * (cfg.min_lr_frac + (1 - cfg.min_lr_frac) * 0.5 * (1 + math.cos(math.pi * frac)))
+
+
+def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, progress=None, log=print) -> Path:
+    """Train the prior; writes ``out_dir/{checkpoint.pt, ema.safetensors, ema.json, train.log.jsonl,
+    sheets/}``.  Returns the EMA weights path.  ``progress(step, total, loss, it_s)`` is called
+    every logged step."""
+    from ..shapes import FAMILIES, load_or_build
+    from .sampler import sample
+    from .sheet import save_sheet
+    from .text import embed_prompts
+    from .weights import save_weights
+
+    torch.set_num_threads(cfg.threads)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "sheets").mkdir(exist_ok=True)
+    data = load_or_build(out_dir / "corpus_train.npz", cfg.corpus.per_family, cfg.corpus.points, "train",
+                         cfg.corpus.seed)
+    captions = [str(c) for c in data["captions"]]
+    uniq = sorted(set(captions))
+    log(f"corpus: {len(captions)} shapes, {len(FAMILIES)} families, {len(uniq)} distinct captions")
+    emb_path = out_dir / "caption_embeddings.npz"
+    if emb_path.exists() and list(np.load(emb_path)["captions"]) == uniq:
+        uniq_emb = np.load(emb_path)["embeddings"]
+    else:
+        uniq_emb = embed_prompts(uniq)
+        np.savez(emb_path, captions=np.asarray(uniq), embeddings=uniq_emb)
+    lookup = {c: i for i, c in enumerate(uniq)}
+    cond_all = torch.from_numpy(uniq_emb[[lookup[c] for c in captions]])
+    sheet_cond = torch.from_numpy(embed_prompts(cfg.sheet_prompts))
+    points_all = torch.from_numpy(data["points"])
+
+    torch.manual_seed(cfg.seed)
+    mcfg = model_config(cfg, cond_all.shape[1])
+    model = PointDiffusionTransformer(mcfg)
+    ema = EMA(model, cfg.ema_decay)
+    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    schedule = Schedule.cosine()
+    gen = torch.Generator().manual_seed(cfg.seed)
+    step, elapsed = 0, 0.0
+    ckpt_path = out_dir / "checkpoint.pt"
+    if resume:
+        if not ckpt_path.exists():
+            raise DiffusebotError(f"{ckpt_path}: no checkpoint to resume from")
+        ck = torch.load(ckpt_path, weights_only=False)
+        model.load_state_dict(ck["model"])
+        ema.model.load_state_dict(ck["ema"])
+        opt.load_state_dict(ck["opt"])
+        gen.set_state(ck["gen"])
+        step, elapsed = ck["step"], ck["elapsed"]
+        log(f"resumed at step {step} ({elapsed / 60:.1f} min trained)")
+    log(f"model: {sum(p.numel() for p in model.parameters()) / 1e6:.2f}M parameters, {mcfg}")
+
+    def save(final: bool = False) -> Path:
+        torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "opt": opt.state_dict(),
+                    "gen": gen.get_state(), "step": step, "elapsed": elapsed, "config": asdict(cfg)},
+                   ckpt_path.with_suffix(".tmp"))
+        ckpt_path.with_suffix(".tmp").replace(ckpt_path)
+        meta = {"name": "diffusebot-prior", "model": mcfg.to_dict(), "encoder": "all-MiniLM-L6-v2",
+                "sample_points": cfg.sample_points, "step": step,
+                "train_minutes": round(elapsed / 60, 1), "final": final, "train": asdict(cfg)}
+        return save_weights(out_dir / "ema.safetensors", ema.model.state_dict(), meta)
+
+    n = len(points_all)
+    t_start = time.time() - elapsed
+    window_loss, window_t, window_n = 0.0, time.time(), 0
+    while step < cfg.max_steps:
+        elapsed = time.time() - t_start
+        if cfg.max_minutes > 0 and elapsed >= 60 * cfg.max_minutes:
+            log(f"wall-clock budget of {cfg.max_minutes} min reached at step {step}")
+            break
+        lr = _lr_at(cfg, step, elapsed)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        idx = torch.randint(0, n, (cfg.batch_size,), generator=gen)
+        # a fresh random subset of each shape's stored points every step (a cheap augmentation)
+        sub = torch.argsort(torch.rand(cfg.batch_size, points_all.shape[1], generator=gen), dim=1)[:, : cfg.points]
+        x0 = torch.gather(points_all[idx], 1, sub[..., None].expand(-1, -1, 3))
+        cond = cond_all[idx] * (torch.rand(cfg.batch_size, 1, generator=gen) >= cfg.cond_drop)
+        t = torch.randint(0, schedule.T, (cfg.batch_size,), generator=gen)
+        noise = torch.randn(x0.shape, generator=gen)
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+            loss = denoising_loss(model, x0, cond, t, noise, schedule)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+        opt.step()
+        ema.update(model, step)
+        step += 1
+        window_loss += loss.item()
+        window_n += 1
+        if step % cfg.log_every == 0:
+            it_s = window_n / (time.time() - window_t)
+            rec = {"step": step, "loss": window_loss / window_n, "lr": lr, "it_s": it_s,
+                   "minutes": (time.time() - t_start) / 60}
+            with open(out_dir / "train.log.jsonl", "a") as f:
+                f.write(json.dumps(rec) + "\n")
+            if progress is not None:
+                progress(step, cfg.max_steps, rec["loss"], it_s)
+            window_loss, window_t, window_n = 0.0, time.time(), 0
+        if step % cfg.checkpoint_every == 0:
+            elapsed = time.time() - t_start
+            save()
+        if cfg.sheet_every and step % cfg.sheet_every == 0:
+            g2 = torch.Generator().manual_seed(0)
+            pts = sample(ema.model, sheet_cond, steps=32, guidance=3.0, generator=g2, n_points=cfg.points).x0
+            save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.numpy(), cfg.sheet_prompts)
+    elapsed = time.time() - t_start
+    path = save(final=step >= cfg.max_steps)
+    log(f"done: step {step}, {elapsed / 60:.1f} min; EMA weights at {path}")
+    return path
+
+
+if __name__ == "__main__":  # background runs: python -m diffusebot_cli.prior.train RECIPE OUT [--resume]
+    import sys
+
+    args = [a for a in sys.argv[1:] if a != "--resume"]
+    cfg = load_train_config(Path(args[0]), args[2] if len(args) > 2 else "full")
+
+    def _log(msg: str) -> None:
+        print(time.strftime("%H:%M:%S"), msg, flush=True)
+
+    def _prog(step, total, loss, it_s):
+        _log(f"step {step}/{total} loss {loss:.4f} {it_s:.2f} it/s")
+
+    train_prior(cfg, Path(args[1]), resume="--resume" in sys.argv, progress=_prog, log=_log)

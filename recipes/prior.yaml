@@ -1,0 +1,34 @@
+# Training recipe of the shipped prior: `diffusebot train-prior --recipe recipes/prior.yaml`.
+# Sized by measurement for 1 torch thread on this 2-core CPU (bf16 autocast, AMX):
+# width 128 x 4 layers: 2.5 s per batch of 32 at 512 points with the CPU shared (load 4.7),
+# so the prior trains on 256-point subsets (~2x the steps) and samples 512 points (set model, no positions).
+train:
+  corpus: {per_family: 400, points: 1024, seed: 0}
+  model: {width: 128, layers: 4, heads: 4}
+  points: 256
+  batch_size: 32
+  lr: 7.0e-4
+  min_lr_frac: 0.1
+  weight_decay: 0.01
+  warmup_steps: 200
+  ema_decay: 0.999
+  cond_drop: 0.1
+  grad_clip: 1.0
+  bf16: true
+  threads: 1
+  seed: 0
+profiles:
+  full:
+    # the shipped prior: stops at whichever of the two budgets runs out first
+    max_steps: 20000
+    max_minutes: 100
+  quick:
+    # a smoke run in about a minute (tests, CI)
+    corpus: {per_family: 10, points: 256}
+    model: {width: 32, layers: 1, heads: 2}
+    points: 128
+    batch_size: 8
+    max_steps: 20
+    warmup_steps: 5
+    checkpoint_every: 10
+    sheet_every: 0
