@@ -1,0 +1,179 @@
+"""What every task shares: the robot as simulator particles, scene construction from the recipe,
+objects on the particle lattice, and the episode a task builds.
+
+Frame conventions (paper appendix): x is length (left/right, the travel axis), y is height
+(gravity along -y), z is width. The ground is the plane y = 0. A robot arrives in its workspace
+frame (bounding box centred at the origin, as ``robotize`` writes it) and each task places it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import torch
+
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.sim.controllers import Controller, prescribed_controller
+from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, Trajectory, lame, rollout
+
+DTYPES = {"float32": "f32", "float64": "f64", "f32": "f32", "f64": "f64"}
+
+
+@dataclass
+class RobotSpec:
+    """The robot artifact's datasets the simulator needs (workspace frame)."""
+
+    positions: np.ndarray  # (N, 3)
+    actuator: np.ndarray  # (N,) int32, -1 passive
+    fibre: np.ndarray  # (N, 3)
+    stiffness: np.ndarray  # (N,)
+
+    def __post_init__(self):
+        self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 3)
+        n = len(self.positions)
+        self.actuator = np.asarray(self.actuator, dtype=np.int32).reshape(n)
+        self.fibre = np.asarray(self.fibre, dtype=np.float64).reshape(n, 3)
+        self.stiffness = np.asarray(self.stiffness, dtype=np.float64).reshape(n)
+        if n == 0:
+            raise DiffusebotError("robot: positions is empty")
+
+    @staticmethod
+    def from_data(data: dict[str, np.ndarray]) -> "RobotSpec":
+        return RobotSpec(data["positions"], data["actuator"], data["fibre"], data["stiffness"])
+
+    @property
+    def n_act(self) -> int:
+        return int(self.actuator.max()) + 1 if self.actuator.max() >= 0 else 0
+
+
+@dataclass
+class Episode:
+    """A task instance ready to simulate: the simulation, where things are, and the controller."""
+
+    task: str
+    sim: Simulation
+    frames: int
+    controller: Controller | None
+    n_robot: int  # the first n_robot particles are the designed robot (as given, after placement)
+    offset: np.ndarray  # workspace frame -> scene frame translation of the designed robot
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def run(
+        self,
+        x0: torch.Tensor | None = None,
+        v0: torch.Tensor | None = None,
+        controller: Controller | None = None,
+        frames: int | None = None,
+        on_frame=None,
+    ) -> Trajectory:
+        """Roll out; ``x0`` (scene frame, all particles) and ``v0`` default to the task's start."""
+        ctrl = self.controller if controller is None else controller
+        if ctrl is not None:
+            p = self.sim.particles
+            ctrl.bind(p.actuator, p.body)
+        return rollout(self.sim, ctrl, self.frames if frames is None else frames, x0=x0, v0=v0, on_frame=on_frame)
+
+
+class Task:
+    """A task: builds an episode from a robot and a recipe; scores a trajectory.
+
+    ``metric`` is the appendix's performance measure (higher is better); ``loss`` is a
+    differentiable surrogate (lower is better) of the same quantity for gradient-based design.
+    """
+
+    name = "base"
+
+    def build(self, robot: RobotSpec, recipe: Any, arch: str = "auto", frames: int | None = None) -> Episode:
+        raise NotImplementedError
+
+    def metric(self, traj: Trajectory, ep: Episode) -> float:
+        raise NotImplementedError
+
+    def loss(self, traj: Trajectory, ep: Episode) -> torch.Tensor:
+        raise NotImplementedError
+
+
+# ---------------------------------------------------------------------------- helpers
+
+
+def spacing_of(recipe: Any) -> float:
+    """Particle spacing: ``sim.dx / sim.particles_per_cell`` (the lattice robotize fills)."""
+    return recipe.sim.dx / recipe.sim.particles_per_cell
+
+
+def make_scene(recipe: Any, lower, upper, colliders: tuple[Box, ...] = ()) -> Scene:
+    """The task-sized grid covering ``[lower, upper]`` (scene frame) with the recipe's numbers."""
+    s = recipe.sim
+    return Scene.around(
+        lower,
+        upper,
+        s.dx,
+        ground_y=0.0,
+        dt=s.dt,
+        substeps=s.substeps,
+        friction=s.friction,
+        actuation_strength=s.actuation_strength,
+        spacing=spacing_of(recipe),
+        gravity=(0.0, s.gravity, 0.0),
+        colliders=colliders,
+    )
+
+
+def robot_particles(robot: RobotSpec, recipe: Any, offset: np.ndarray, glued: np.ndarray | None = None) -> Particles:
+    """The designed robot as body 0, translated by ``offset`` into the scene."""
+    s = recipe.sim
+    mu, lam = lame(robot.stiffness, s.poisson_ratio)
+    h = spacing_of(recipe)
+    n = len(robot.positions)
+    return Particles(
+        x=robot.positions + offset,
+        mass=np.full(n, s.density * h**3),
+        mu=mu,
+        lam=lam,
+        actuator=robot.actuator,
+        fibre=robot.fibre,
+        glued=np.zeros(n, bool) if glued is None else glued,
+        body=np.zeros(n, np.int32),
+    )
+
+
+def cube_particles(center, size, recipe: Any, body: int, glued: bool = False) -> Particles:
+    """A stiff object (or glued block) filling a box on the particle lattice."""
+    h = spacing_of(recipe)
+    c, half = np.asarray(center, float), np.asarray(size, float) / 2
+    x = particle_lattice(c - half, c + half, h)
+    if len(x) == 0:
+        raise DiffusebotError(f"object of size {list(size)} holds no particle at spacing {h:g}")
+    s = recipe.sim
+    return Particles.solid(
+        x, h, s.object_youngs_modulus, s.poisson_ratio, s.object_density, body=body,
+        glued=np.full(len(x), glued),
+    )
+
+
+def sim_for(recipe: Any, scene: Scene, particles: Particles, arch: str) -> Simulation:
+    return Simulation(scene, particles, arch=arch, dtype=DTYPES[recipe.sim.dtype])
+
+
+def on_ground(robot: RobotSpec, recipe: Any, x_center: float, z_center: float = 0.0) -> np.ndarray:
+    """Offset that puts the robot's lowest particles half a spacing above the ground at (x, z)."""
+    p = robot.positions
+    lo, hi = p.min(0), p.max(0)
+    return np.array([x_center - (lo[0] + hi[0]) / 2, 0.5 * spacing_of(recipe) - lo[1], z_center - (lo[2] + hi[2]) / 2])
+
+
+def default_controller(robot: RobotSpec, recipe: Any, frames: int) -> Controller | None:
+    return prescribed_controller(recipe.setup, robot.n_act, frames)
+
+
+def com(x: torch.Tensor, mask: np.ndarray) -> torch.Tensor:
+    """Centre of mass (equal particle masses within a body) of the masked particles, (..., 3)."""
+    idx = torch.from_numpy(np.flatnonzero(mask))
+    return x.index_select(-2, idx).mean(-2)
+
+
+def frame_positions(traj: Trajectory, frame: int) -> torch.Tensor:
+    return traj.states[frame][:, 0:3]

@@ -1,0 +1,81 @@
+"""Finite-difference check of the simulator's gradients in float64, run as its own process.
+
+Taichi picks its float type once per process, so the float64 checks live in this script and
+``test_gradients.py`` runs it with ``python -m tests.sim.f64_gradcheck`` and reads one JSON line.
+Scene: a small elastic block with two actuator groups resting on the ground (friction on),
+3 frames x 17 substeps. Loss: a random linear functional of the final positions plus the
+x-coordinate of the centre of mass, so every particle and every direction matters.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import torch
+
+from diffusebot_cli.sim.controllers import SineController
+from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, init_taichi, rollout
+
+FRAMES = 3
+EPS = 1e-6
+
+
+def main() -> None:
+    init_taichi("cpu", "f64")
+    dx = 0.01
+    h = dx / 2
+    x = particle_lattice([0.0, 0.0, 0.0], [0.03, 0.03, 0.03], h) + [0.05, 0.5 * h, 0.03]
+    scene = Scene.around([0, 0, 0], [0.12, 0.06, 0.09], dx, dt=2e-4, substeps=17, friction=0.5,
+                         actuation_strength=1.5e4, spacing=h)
+    act = (x[:, 0] > x[:, 0].mean()).astype(np.int32)
+    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=act))
+    rng = np.random.default_rng(0)
+    w = torch.tensor(rng.normal(size=x.shape))
+
+    def loss(x0, v0, ctrl):
+        traj = rollout(sim, ctrl, FRAMES, x0=x0, v0=v0)
+        end = traj.positions()[-1]
+        return (end * w).sum() * 0.1 + end[:, 0].mean() * 10
+
+    x0 = torch.tensor(x, requires_grad=True)
+    v0 = torch.zeros((len(x), 3), dtype=torch.float64, requires_grad=True)
+    table = torch.tensor(rng.uniform(-1, 1, size=(FRAMES, 2)), requires_grad=True)
+    seq = lambda f, t, s: table[f]  # noqa: E731
+    loss(x0, v0, seq).backward()
+    sine = SineController(np.full(2, 30.0), np.full(2, 0.6), np.array([0.5, 2.0]))
+    loss(x0.detach(), v0.detach(), sine).backward()
+
+    out = {}
+    with torch.no_grad():
+        def central(fn):
+            return float((fn(EPS) - fn(-EPS)) / (2 * EPS))
+
+        i = 7
+        e = torch.zeros_like(x0)
+        e[i, 1] = 1
+        out["position"] = [float(x0.grad[i, 1]), central(lambda s: loss(x0 + s * e, v0, seq))]
+        d = torch.tensor(rng.normal(size=x.shape))
+        out["position_direction"] = [float((x0.grad * d).sum()), central(lambda s: loss(x0 + s * d, v0, seq))]
+        e = torch.zeros_like(table)
+        e[1, 0] = 1
+        out["actuation"] = [float(table.grad[1, 0]), central(lambda s: loss(x0, v0, lambda f, t, st: (table + s * e)[f]))]
+        out["initial_velocity_x"] = [float(v0.grad[:, 0].sum()),
+                                     central(lambda s: loss(x0, v0 + s * torch.tensor([1.0, 0, 0]), seq))]
+
+        def with_amp(s):
+            c = SineController(np.full(2, 30.0), np.array([0.6 + s, 0.6]), np.array([0.5, 2.0]))
+            return loss(x0, v0, c)
+
+        def with_phase(s):
+            c = SineController(np.full(2, 30.0), np.full(2, 0.6), np.array([0.5, 2.0 + s]))
+            return loss(x0, v0, c)
+
+        out["controller_amplitude"] = [float(sine.amplitude.grad[0, 0]), central(with_amp)]
+        out["controller_phase"] = [float(sine.phase.grad[0, 1]), central(with_phase)]
+    print(json.dumps(out))
+
+
+if __name__ == "__main__":
+    main()
