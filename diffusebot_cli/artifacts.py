@@ -89,7 +89,10 @@ SCHEMA: dict[str, dict[str, DatasetSpec]] = {
     },
     "design": {
         **_ROBOT,
-        "score_history": _opt("float32", ("H",), "task score across the design loop's steps"),
+        "history/t": _opt("int32", ("H",), "diffusion time (co-design) or step index (baselines) of each history entry"),
+        "history/score": _opt("float32", ("H",), "task score of the design at each history entry"),
+        "history/loss": _opt("float32", ("H",), "task loss of the design at each history entry"),
+        "history/x0_hat": _opt("float32", ("H", "P", 3), "the predicted clean sample at each co-design step"),
     },
 }
 

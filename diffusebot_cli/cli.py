@@ -190,6 +190,108 @@ def train_prior_command(
         console.status(f"installed {ship_weights(path)}")
 
 
+WorkersOpt = Annotated[int, typer.Option("--workers", help="local worker processes for simulation (0: in-process)")]
+RayAddressOpt = Annotated[
+    str | None, typer.Option("--ray-address", help="evaluate on a Ray cluster: auto or HOST:PORT")
+]
+RayOpt = Annotated[bool, typer.Option("--ray", help="start a local Ray cluster for evaluation")]
+
+
+def _ray_address(address: str | None, local: bool) -> str | None:
+    return address if address else ("local" if local else None)
+
+
+@app.command("embed-opt")
+def embed_opt_command(
+    task: Annotated[str, typer.Option("--task", help="task to optimise the embedding for")],
+    output: Annotated[Path | None, typer.Option("--output", "-o", help="embedding.h5 (default runs/embed-opt/<task>/)")] = None,
+    mode: Annotated[str, typer.Option("--mode", help="embedding (train c), finetune (train the prior), text (no training)")] = "embedding",
+    prompt: Annotated[str, typer.Option("--prompt", help="text condition of --mode text (starting c otherwise)")] = "",
+    resume: Annotated[bool, typer.Option("--resume", help="continue the run at --output from its last epoch")] = False,
+    workers: WorkersOpt = 0,
+    ray_address: RayAddressOpt = None,
+    ray: RayOpt = False,
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Embedding optimisation (Algorithm 1): train the condition c on the prior's own best samples."""
+    from diffusebot_cli.design.embed_opt import embed_opt_for_task
+
+    loaded = load_task_recipe(task, recipe, profile, sets)
+    out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
+    state = embed_opt_for_task(loaded, out, mode=mode, prompt=prompt, seed=OPTIONS["seed"], resume=resume,
+                               workers=workers, ray_address=_ray_address(ray_address, ray))
+    h = state.history
+    console.status(f"wrote {out} after {state.epochs_done} epochs: mean score {h['mean_score'][0]:.4f} -> "
+                   f"{h['mean_score'][-1]:.4f}, best {max(h['max_score']):.4f}")
+
+
+def _condition(task: str, embedding: str | None, dim_of_model: int):
+    """The co-design condition: ``null``, an embedding file, or the task's shipped embedding."""
+    import numpy as np
+
+    from diffusebot_cli.prior.generate import load_embedding_file, task_embedding_path
+
+    if embedding == "null":
+        return np.zeros(dim_of_model, np.float32), []
+    path = Path(embedding) if embedding else task_embedding_path(task)
+    if embedding is None and not path.exists():
+        raise DiffusebotError(
+            f"no shipped embedding for task '{task}' ({path}); run 'diffusebot embed-opt --task {task}' and pass "
+            "--embedding FILE, or --embedding null for the null condition"
+        )
+    return load_embedding_file(path, dim_of_model), [path]
+
+
+@app.command("codesign")
+def codesign_command(
+    task: Annotated[str, typer.Option("--task", help="task to co-design a robot for")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write")] = Path("design.h5"),
+    embedding: Annotated[str | None, typer.Option("--embedding", help="embedding .h5/.npy, or 'null'; default: the shipped one")] = None,
+    feedback: Annotated[str | None, typer.Option("--feedback", help="human text feedback composed with the embedding")] = None,
+    feedback_scale: Annotated[float, typer.Option("--feedback-scale", help="guidance scale of --feedback")] = 1.0,
+    n: Annotated[int, typer.Option("--n", help="co-designed samples; the best is written")] = 1,
+    post_hoc: Annotated[bool, typer.Option("--post-hoc", help="ablation: the same simulator steps after sampling")] = False,
+    t_max: Annotated[int | None, typer.Option("--t-max", help="override codesign.t_max (Fig. 6 sweep)")] = None,
+    video: Annotated[Path | None, typer.Option("--video", help="render the final rollout (.mp4 or .gif)")] = None,
+    evolution_png: Annotated[Path | None, typer.Option("--evolution-png", help="strip of the design across diffusion time")] = None,
+    workers: WorkersOpt = 0,
+    ray_address: RayAddressOpt = None,
+    ray: RayOpt = False,
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Diffusion as co-design (Algorithm 2): sample a robot with simulator gradients in the loop."""
+    from diffusebot_cli.design.codesign import codesign_for_task, save_evolution_strip
+    from diffusebot_cli.prior.text import embed_prompts
+    from diffusebot_cli.prior.weights import load_prior
+
+    overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
+    loaded = load_task_recipe(task, recipe, profile, overrides)
+    model, _ = load_prior(loaded.prior.weights or None)
+    cond, parents = _condition(loaded.task, embedding, model.config.cond_dim)
+    extra = []
+    if feedback is not None:
+        if not feedback.strip():
+            raise DiffusebotError("--feedback is empty: give some text, e.g. \"a unicorn\"")
+        extra = [(embed_prompts([feedback.strip()])[0], feedback_scale)]
+    best, outcomes = codesign_for_task(loaded, output, cond=cond, extra=extra, n=n, seed=OPTIONS["seed"],
+                                       post_hoc=post_hoc, workers=workers, ray_address=_ray_address(ray_address, ray),
+                                       parents=parents)
+    scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
+    console.status(f"wrote {output}: best score {best.score:.4f} (seed {best.seed}; samples: {scores})")
+    if evolution_png is not None:
+        save_evolution_strip(best, evolution_png, best.robot.source_points)
+        console.status(f"wrote {evolution_png}")
+    if video is not None:
+        from diffusebot_cli.sim.render import render_design_video
+
+        render_design_video(output, video)
+        console.status(f"wrote {video}")
+
+
 def main() -> None:
     """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
     try:

@@ -22,6 +22,7 @@ kappa = 0 and gamma = 0 co-design is off and the result equals the plain sampler
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -209,3 +210,146 @@ def run_codesign(
             x = design_steps(0, x, step_t=t)
         x0 = x[..., :3]
     return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations)
+
+
+# --- the task-level run: best of n co-designed samples, controller fine-tuning, the design file ----
+
+
+@dataclass
+class CodesignOutcome:
+    """One co-designed sample after controller fine-tuning (picklable, returned by workers)."""
+
+    seed: int
+    score: float
+    robot: Robot | None
+    controller_state: dict[str, np.ndarray]
+    history: list[CodesignStep]
+    simulations: int
+    failed: bool = False
+    message: str = ""
+
+
+def finetune_controller(objective, robot: Robot, steps: int, lr: float) -> float:
+    """Adam on the controller for ``steps`` simulations of the final robot; returns the final score."""
+    params = objective.controller_parameters()
+    opt = torch.optim.Adam(params, lr=lr) if params and steps > 0 and lr > 0 else None
+    for _ in range(steps if opt is not None else 0):
+        episode, traj = objective.rollout(robot)
+        if traj.failed:
+            break
+        opt.zero_grad(set_to_none=True)
+        objective.task.loss(traj, episode).backward()
+        opt.step()
+    with torch.no_grad():
+        episode, traj = objective.rollout(robot)
+    return objective.worst_score if traj.failed else objective.task.metric(traj, episode)
+
+
+@dataclass
+class CodesignWorker:
+    """Runs :func:`run_codesign` for a seed; built once per worker process from plain data."""
+
+    config: dict
+    cond: np.ndarray | None
+    extra: list[tuple[np.ndarray, float]]
+    post_hoc: bool
+    arch: str = "cpu"
+
+    def __post_init__(self):
+        from diffusebot_cli.design.objective import worst_score
+        from diffusebot_cli.prior.weights import load_prior
+        from diffusebot_cli.recipes import recipe_from_dict
+
+        self.recipe = recipe_from_dict(self.config)
+        self.model, _ = load_prior(self.recipe.prior.weights or None)
+        self.worst_score = worst_score(self.recipe.task)
+
+    def __call__(self, seed: int) -> CodesignOutcome:
+        from diffusebot_cli.design.objective import TaskObjective
+        from diffusebot_cli.robotize.points import robotize_points
+
+        recipe = self.recipe
+        objective = TaskObjective(recipe, arch=self.arch)
+
+        def robotize(points: np.ndarray) -> Robot:
+            return robotize_points(points, recipe, where=f"sample (seed {seed})")
+
+        cond = None if self.cond is None else torch.from_numpy(self.cond)
+        extra = [(torch.from_numpy(c), s) for c, s in self.extra]
+        try:
+            result = run_codesign(recipe, self.model, cond, objective, robotize, seed=seed, extra=extra,
+                                  post_hoc=self.post_hoc)
+            robot = robotize(result.x0)
+            score = finetune_controller(objective, robot, recipe.codesign.finetune_steps, recipe.codesign.gamma)
+        except DiffusebotError as exc:
+            return CodesignOutcome(seed, self.worst_score, None, {}, [], 0, failed=True, message=str(exc))
+        state = {} if objective.controller is None else objective.controller.arrays()
+        return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations)
+
+
+def codesign_for_task(
+    recipe: Recipe,
+    out,
+    *,
+    cond: np.ndarray | None,
+    extra: Sequence[tuple[np.ndarray, float]] = (),
+    n: int = 1,
+    seed: int = 0,
+    post_hoc: bool = False,
+    workers: int = 0,
+    ray_address: str | None = None,
+    parents: Sequence = (),
+    arch: str = "cpu",
+) -> tuple[CodesignOutcome, list[CodesignOutcome]]:
+    """``diffusebot codesign``: ``n`` seeded co-design samples (fanned out), the best written to ``out``.
+
+    Returns the best outcome and all outcomes (in seed order).
+    """
+    from diffusebot_cli.design.design_file import write_design
+    from diffusebot_cli.design.evaluate import evaluate_all
+    from diffusebot_cli.recipes import recipe_to_dict
+    from diffusebot_cli.sim.controllers import prescribed_controller
+
+    check_codesign(recipe.codesign)
+    if n < 1:
+        raise DiffusebotError(f"--n must be at least 1, got {n}")
+    factory = functools.partial(CodesignWorker, recipe_to_dict(recipe), cond,
+                                [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc, arch)
+    seeds = [seed + i for i in range(n)]
+    outcomes = evaluate_all(factory, seeds, workers=workers, ray_address=ray_address,
+                            description=f"co-design {recipe.task}: samples")
+    valid = [o for o in outcomes if isinstance(o, CodesignOutcome) and not o.failed]
+    if not valid:
+        reasons = "; ".join(getattr(o, "message", "") for o in outcomes)[:300]
+        raise DiffusebotError(f"co-design {recipe.task}: every sample failed ({reasons})")
+    best = max(valid, key=lambda o: o.score)
+    controller = prescribed_controller(recipe.setup, recipe.setup.actuator_groups, recipe.sim.frames)
+    if controller is not None and best.controller_state:
+        controller.load_state_dict({k: torch.from_numpy(v.astype(np.float64)) for k, v in best.controller_state.items()})
+    history = {}
+    if best.history:
+        history = {
+            "t": np.array([h.t for h in best.history]),
+            "score": np.array([h.score for h in best.history]),
+            "loss": np.array([h.loss for h in best.history]),
+            "x0_hat": np.stack([h.x0_hat for h in best.history]),
+        }
+    all_scores = np.array([getattr(o, "score", math.nan) for o in outcomes], np.float64)
+    write_design(out, best.robot, controller, best.score, recipe, method="diffusebot-codesign" if not post_hoc
+                 else "diffusebot-posthoc", seed=best.seed, history=history, parents=parents,
+                 attrs={"sample_scores": all_scores, "sample_seeds": np.array(seeds), "simulations": best.simulations})
+    return best, list(outcomes)
+
+
+def save_evolution_strip(outcome: CodesignOutcome, path, final_points: np.ndarray | None = None):
+    """The design across diffusion time (paper Fig. 13): x0_hat at each co-design step, then the result."""
+    from diffusebot_cli.prior.sheet import save_sheet
+
+    clouds = [h.x0_hat for h in outcome.history]
+    titles = [f"t={h.t}  score {h.score:.3f}" for h in outcome.history]
+    if final_points is not None:
+        clouds.append(final_points)
+        titles.append(f"final  score {outcome.score:.3f}")
+    if not clouds:
+        raise DiffusebotError("no co-design steps ran (kappa = gamma = 0 or K = 0): nothing to draw")
+    return save_sheet(path, np.stack(clouds), titles, cols=len(clouds))

@@ -243,3 +243,65 @@ def _load_finetuned(out: Path, model: torch.nn.Module, opt: torch.optim.Adam) ->
     trained, _ = load_prior(weights)
     model.load_state_dict(trained.state_dict())
     opt.load_state_dict(torch.load(opt_path, weights_only=True))
+
+
+def save_learning_curve(state: EmbedOptState, path: Path, title: str) -> Path:
+    """Mean, max and top-k mean score per epoch (and the Eq. 5 loss) as a PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    epochs = np.arange(1, state.epochs_done + 1)
+    fig, (ax, ax_loss) = plt.subplots(1, 2, figsize=(9, 3.2))
+    for name, style in (("mean_score", "-o"), ("max_score", "--"), ("topk_mean_score", ":")):
+        ax.plot(epochs, state.history[name], style, label=name.replace("_", " "), markersize=3)
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("task score")
+    ax.legend(fontsize=8)
+    ax_loss.plot(epochs, state.history["loss"], "-o", markersize=3, color="tab:red")
+    ax_loss.set_xlabel("epoch")
+    ax_loss.set_ylabel("Eq. 5 loss")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    return path
+
+
+def embed_opt_for_task(
+    recipe: Recipe,
+    out: Path,
+    *,
+    mode: str = "embedding",
+    prompt: str = "",
+    seed: int = 0,
+    resume: bool = False,
+    workers: int = 0,
+    ray_address: str | None = None,
+    arch: str = "cpu",
+) -> EmbedOptState:
+    """``diffusebot embed-opt``: the prior, the task evaluator and Algorithm 1, with the run folder's
+    resolved config and learning curve written beside ``out``."""
+    import yaml
+
+    from diffusebot_cli.design.objective import evaluator_factory
+    from diffusebot_cli.prior.text import embed_prompts
+
+    if mode == "text" and not prompt.strip():
+        raise DiffusebotError("--mode text needs a non-empty --prompt")
+    if resume and not Path(out).exists():
+        raise DiffusebotError(f"{out}: no checkpoint to resume")
+    model, _ = load_prior(recipe.prior.weights or None)
+    prompt_embedding = embed_prompts([prompt.strip()])[0] if prompt.strip() else None
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(out.with_name("config.yaml")) as tmp:
+        tmp.write_text(yaml.safe_dump(recipe_to_dict(recipe), sort_keys=False))
+    state = run_embed_opt(
+        recipe, out, evaluator_factory(recipe, arch), model=model, seed=seed, mode=mode,
+        prompt_embedding=prompt_embedding, prompt=prompt, resume=resume, workers=workers, ray_address=ray_address,
+    )
+    save_learning_curve(state, out.with_suffix(".png"), f"embedding optimisation: {recipe.task} ({mode})")
+    return state

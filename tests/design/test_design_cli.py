@@ -1,0 +1,22 @@
+"""The design commands refuse bad settings with one line naming the field, before any work."""
+
+import pytest
+
+from ..conftest import assert_one_line_error
+
+
+@pytest.mark.parametrize("override, fragment", [
+    ("codesign.mcmc_steps=-1", "codesign.mcmc_steps (K) must not be negative"),
+    ("codesign.t_min=500", "codesign.t_min must not exceed codesign.t_max"),
+    ("codesign.delta_t=0", "codesign.delta_t must be positive"),
+])
+def test_codesign_bad_recipe(run_cli, override, fragment):
+    assert_one_line_error(run_cli("codesign", "--task", "crawling", "--set", override), fragment)
+
+
+def test_embed_opt_bad_recipe_and_mode(run_cli, tmp_path):
+    assert_one_line_error(run_cli("embed-opt", "--task", "crawling", "--set", "embed_opt.top_k=999"), "embed_opt.top_k")
+    assert_one_line_error(run_cli("embed-opt", "--task", "crawling", "--mode", "text", "-o", tmp_path / "e.h5"),
+                          "--mode text needs a non-empty --prompt")
+    assert_one_line_error(run_cli("embed-opt", "--task", "crawling", "--resume", "-o", tmp_path / "none.h5"),
+                          "no checkpoint to resume")
