@@ -228,12 +228,13 @@ class Kernels:
                 for b in ti.static(range(N_BOX)):
                     if b < self.n_box[None]:
                         q = ti.abs(node - self.box_c[b]) - self.box_h[b]
-                        if q.max() <= 0.0:
-                            # inside the box: push out through the nearest face
-                            ax = 0
-                            if q[1] > q[0] and q[1] >= q[2]:
-                                ax = 1
-                            elif q[2] > q[0] and q[2] > q[1]:
+                        if q.max() <= 1e-3 * dx:  # tolerance: faces on grid nodes count as inside
+                            # inside the box: push out through the nearest face; on edges and
+                            # corners the top/bottom face wins so the box supports what rests on it
+                            ax = 1
+                            if q[0] > q[1] and q[0] >= q[2]:
+                                ax = 0
+                            elif q[2] > q[1] and q[2] > q[0]:
                                 ax = 2
                             nrm = ti.Vector.zero(float, 3)
                             for d in ti.static(range(3)):

@@ -53,7 +53,7 @@ class Balancing(Task):
         stick = Box((0.0, size[1] / 2, 0.0), tuple(size / 2))
         p = robot.positions
         mid = (p.min(0) + p.max(0)) / 2
-        offset = np.array([-mid[0], size[1] + spacing_of(recipe) - p[:, 1].min(), -mid[2]])
+        offset = np.array([-mid[0], size[1] + 0.5 * spacing_of(recipe) - p[:, 1].min(), -mid[2]])
         parts = robot_particles(robot, recipe, offset)
         parts.v = np.tile(np.asarray(st.initial_velocity, float), (parts.n, 1))
         lo, hi = parts.x.min(0), parts.x.max(0)

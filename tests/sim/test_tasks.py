@@ -1,0 +1,73 @@
+"""Every task's metric on hand-made robots has the sign and size the physics implies."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.sim.controllers import SequenceController
+from diffusebot_cli.sim.tasks import get_task
+from tests.sim import robots
+
+H = 0.005  # quick profile spacing: dx 0.01 / 2 particles per cell
+
+
+def score(task, robot, overrides=(), controller="prescribed"):
+    recipe = load_recipe(task, overrides=list(overrides))
+    assert recipe.sim.dx / recipe.sim.particles_per_cell == H
+    t = get_task(task)
+    ep = t.build(robot, recipe, arch="cpu")
+    ctrl = ep.controller if controller == "prescribed" else controller
+    with torch.no_grad():
+        traj = ep.run(controller=ctrl)
+    assert not traj.failed, traj.failure
+    return t.metric(traj, ep), float(t.loss(traj, ep)), ep
+
+
+def test_crawling_prescribed_gait_moves_a_quadruped_and_rest_does_not():
+    q = robots.quadruped(H)
+    moved, loss, _ = score("crawling", q)
+    still, _, _ = score("crawling", q, controller=SequenceController(np.zeros((100, 4))))
+    assert moved > 1e-3 and loss == pytest.approx(-moved, abs=1e-6)
+    assert still < 0.2 * moved
+
+
+def test_hurdling_ramp_launches_the_robot_forward():
+    dist, _, ep = score("hurdling", robots.split(robots.box([0.06, 0.04, 0.04], H), 0))
+    assert dist > 0.01
+    assert ep.info["obstacle"].center[0] > 0.07  # the obstacle is ahead, along +x
+
+
+def test_gripping_closing_fingers_lift_the_cube():
+    finger = robots.split(robots.box([0.02, 0.08, 0.04], H), 0)
+    lift, _, ep = score("gripping", finger)
+    rest, _, _ = score("gripping", finger, controller=SequenceController(np.zeros((100, 2))))
+    assert lift > 2e-3
+    assert abs(rest) < 1e-3
+    assert ep.sim.particles.glued.any() and (ep.sim.particles.body == 1).any()
+
+
+def test_moving_box_moves_the_box():
+    moved, _, ep = score("moving_box", robots.split(robots.box([0.12, 0.03, 0.04], H), 1, (1.0, 0.0, 0.0)))
+    assert moved > 5e-3
+    box = ep.sim.particles.x[ep.sim.particles.body == 1]
+    robot = ep.sim.particles.x[ep.sim.particles.body == 0]
+    assert box[:, 1].min() > robot[:, 1].max() - 1e-9  # it starts on top of the robot's right end
+    assert box[:, 0].mean() == pytest.approx(robot[:, 0].max(), abs=H)
+
+
+def test_landing_metric_is_exp_minus_distance_and_rewards_landing_on_target():
+    cube = robots.box([0.04, 0.04, 0.04], H)
+    far, dist, _ = score("landing", cube)
+    near, _, _ = score("landing", cube, ["setup.robot_offset=[0.0,0.03,0.0]", "setup.initial_velocity=[0,0,0]"])
+    assert far == pytest.approx(math.exp(-dist), rel=1e-5)
+    assert 0.5 < far < near <= 1.0 and near > 0.97
+
+
+def test_balancing_iou_is_high_when_resting_and_low_when_thrown_off():
+    slab = robots.box([0.04, 0.02, 0.04], H)
+    rest, loss, _ = score("balancing", slab, ["setup.initial_velocity=[0,0,0]"])
+    thrown, _, _ = score("balancing", slab, ["setup.initial_velocity=[0.6,0.5,0]"])
+    assert rest > 0.5 and thrown < 0.5 * rest and loss < 0
