@@ -1,0 +1,121 @@
+"""Quality and speed of the prior: 1-NNA, COV and MMD under the Chamfer distance on the held-out
+corpus (the standard point-cloud generation metrics of PointFlow / Luo & Hu 2021), prompt
+fidelity, and sampler timing."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .sampler import sample
+from .text import embed_prompts
+
+
+def chamfer_matrix(a: torch.Tensor, b: torch.Tensor, chunk: int = 64) -> torch.Tensor:
+    """CD(a_i, b_j) = mean_p min_q |a_ip - b_jq|^2 + mean_q min_p |a_ip - b_jq|^2 for clouds
+    a (N, P, 3), b (M, Q, 3); returns (N, M) float32."""
+    out = torch.empty(len(a), len(b))
+    for i in range(0, len(a), chunk):
+        ai = a[i:i + chunk]
+        for j in range(0, len(b), chunk):
+            bj = b[j:j + chunk]
+            d = torch.cdist(ai[:, None], bj[None], compute_mode="use_mm_for_euclid_dist") ** 2
+            out[i:i + chunk, j:j + chunk] = d.min(-1).values.mean(-1) + d.min(-2).values.mean(-1)
+    return out
+
+
+@dataclass
+class SetMetrics:
+    one_nna: float  # %, 50 is ideal
+    cov: float  # %, higher is better
+    mmd: float  # mean over reference of min CD to a generated shape
+    n_gen: int
+    n_ref: int
+
+
+def set_metrics(gen: torch.Tensor, ref: torch.Tensor) -> SetMetrics:
+    """1-NNA (leave-one-out 1-NN classifier accuracy, generated vs reference), COV and MMD-CD."""
+    d_gr = chamfer_matrix(gen, ref)
+    d_gg = chamfer_matrix(gen, gen)
+    d_rr = chamfer_matrix(ref, ref)
+    d_gg.fill_diagonal_(float("inf"))
+    d_rr.fill_diagonal_(float("inf"))
+    # a generated shape is classified right when its nearest neighbour is generated, and so on
+    gen_right = d_gg.min(1).values < d_gr.min(1).values
+    ref_right = d_rr.min(1).values < d_gr.min(0).values
+    nna = float(torch.cat([gen_right, ref_right]).float().mean()) * 100
+    cov = len(torch.unique(d_gr.argmin(1))) / len(ref) * 100
+    mmd = float(d_gr.min(0).values.mean())
+    return SetMetrics(nna, cov, mmd, len(gen), len(ref))
+
+
+def subsample(points: np.ndarray, n: int, seed: int = 0) -> torch.Tensor:
+    rng = np.random.default_rng(seed)
+    idx = np.stack([rng.permutation(points.shape[1])[:n] for _ in range(len(points))])
+    return torch.from_numpy(np.take_along_axis(points, idx[..., None], 1).astype(np.float32))
+
+
+def generate_for(model, prompts: list[str], *, steps: int, guidance: float, n_points: int, seed: int,
+                 batch: int = 32, on_batch=None) -> np.ndarray:
+    """One sample per prompt (batched), with a seed per batch so runs are reproducible."""
+    cond = torch.from_numpy(embed_prompts(prompts))
+    out = []
+    for k, i in enumerate(range(0, len(prompts), batch)):
+        g = torch.Generator().manual_seed(seed + k)
+        out.append(sample(model, cond[i:i + batch], steps=steps, guidance=guidance, generator=g,
+                          n_points=n_points).x0.numpy())
+        if on_batch is not None:
+            on_batch(np.concatenate(out))
+    return np.concatenate(out)
+
+
+def fidelity(gen: torch.Tensor, gen_family: np.ndarray, ref: torch.Tensor, ref_family: np.ndarray) -> dict:
+    """Share of samples whose nearest held-out shape (CD) is of the prompted family, overall and
+    per family."""
+    nearest = ref_family[chamfer_matrix(gen, ref).argmin(1).numpy()]
+    hit = nearest == gen_family
+    per = {int(f): float(hit[gen_family == f].mean()) for f in np.unique(gen_family)}
+    return {"overall": float(hit.mean()), "per_family": per, "nearest": nearest}
+
+
+def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_points: int,
+                 repeats: int = 1) -> float:
+    """Median wall-clock seconds to draw ``n`` samples."""
+    times = []
+    for r in range(repeats):
+        g = torch.Generator().manual_seed(r)
+        t0 = time.perf_counter()
+        sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def plot_loss(log_path: Path, out: Path) -> Path:
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [json.loads(line) for line in Path(log_path).read_text().splitlines() if line.strip()]
+    steps = np.array([r["step"] for r in rows])
+    loss = np.array([r["loss"] for r in rows])
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.plot(steps, loss, lw=0.8, alpha=0.5, label="loss (mean of 25 steps)")
+    k = min(20, len(loss))
+    if k > 1:
+        ax.plot(steps[k - 1:], np.convolve(loss, np.ones(k) / k, "valid"), lw=1.5, label=f"running mean ({k})")
+    ax.set_xlabel("step (batch 32)")
+    ax.set_ylabel("epsilon MSE (Eq. 2)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
