@@ -45,7 +45,7 @@ profiles:
   quick:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
     sim: {frames: 100, substeps: 17}
-    robotize: {grid_resolution: 64}
+    robotize: {grid_resolution: 64, sap_iterations: 20}
     prior: {sampler: ddim, steps: 32}
     embed_opt:
       epochs: 10

@@ -84,7 +84,9 @@ def robotize_to_files(
         robots.append(robot_from_mesh(load_mesh(str(mesh)), recipe, where=str(mesh)))
         parents = (mesh,)
     else:
-        robots.append(robot_from_mesh(primitive_mesh(primitive, recipe.setup.workspace), recipe, where=f"--primitive {primitive}"))
+        robots.append(
+            robot_from_mesh(primitive_mesh(primitive, recipe.setup.workspace), recipe, where=f"--primitive {primitive}")
+        )
     many = len(robots) > 1
     written = []
     for i, robot in enumerate(robots):

@@ -17,7 +17,7 @@ from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.normals import estimate_normals
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.robot import Robot, build_robot
-from diffusebot_cli.robotize.sap import shape_as_points, single_thread
+from diffusebot_cli.robotize.sap import shape_as_points
 
 # The workspace spans this fraction of DPSR's periodic unit cube, leaving a margin so the
 # smoothed field of one side does not wrap around onto the other.
@@ -63,19 +63,18 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
     length = workspace.max() / DOMAIN_FILL  # workspace frame -> DPSR unit cube
     normals = estimate_normals(local, cfg.normal_neighbours)
     try:
-        with single_thread():
-            fit = shape_as_points(
-                local / length + 0.5,
-                normals,
-                res=cfg.grid_resolution,
-                sigma=cfg.dpsr_sigma,
-                iterations=cfg.sap_iterations,
-                lr=cfg.sap_lr,
-                lambda_mesh=cfg.lambda_mesh,
-                lambda_target=cfg.lambda_target,
-                inside_weight=cfg.inside_weight,
-                progress=progress,
-            )
+        fit = shape_as_points(
+            local / length + 0.5,
+            normals,
+            res=cfg.grid_resolution,
+            sigma=cfg.dpsr_sigma,
+            iterations=cfg.sap_iterations,
+            lr=cfg.sap_lr,
+            lambda_mesh=cfg.lambda_mesh,
+            lambda_target=cfg.lambda_target,
+            inside_weight=cfg.inside_weight,
+            progress=progress,
+        )
     except DiffusebotError as exc:
         raise DiffusebotError(f"{where}: {exc}") from None
     mesh = trimesh.Trimesh((np.asarray(fit.mesh.vertices) - 0.5) * length, fit.mesh.faces, process=False)

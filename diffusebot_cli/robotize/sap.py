@@ -48,12 +48,22 @@ def extract_mesh(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     res = phi.shape[0]
     if not (phi.max() > 0 > phi.min()):
         raise DiffusebotError("the reconstructed field has no surface (the point cloud encloses no volume)")
+    border = np.concatenate([phi[[0, -1]].ravel(), phi[:, [0, -1]].ravel(), phi[:, :, [0, -1]].ravel()])
+    if border.max() > 0:
+        # An inside region reaching the periodic grid's faces has no closed boundary: an open
+        # sheet or a cloud whose normals disagree, not a solid.
+        raise DiffusebotError("the reconstructed surface is open (the point cloud does not enclose a volume)")
     verts, faces, normals, _ = marching_cubes(phi, level=0.0)
     return verts / res, faces[:, ::-1].copy(), normals
 
 
 def chamfer_terms(
-    verts: torch.Tensor, target: torch.Tensor, target_inside: np.ndarray, lambda_mesh: float, lambda_target: float, w_inside: float
+    verts: torch.Tensor,
+    target: torch.Tensor,
+    target_inside: np.ndarray,
+    lambda_mesh: float,
+    lambda_target: float,
+    w_inside: float,
 ) -> torch.Tensor:
     """The modified Chamfer loss L_recon (paper Sec. 2.3): mesh-to-target plus weighted target-to-mesh.
 
@@ -100,6 +110,7 @@ def shape_as_points(
     lambda_mesh: float = 1.0,
     lambda_target: float = 10.0,
     inside_weight: float = 0.1,
+    init_points: np.ndarray | None = None,
     progress=None,
 ) -> SAPResult:
     """Fit a watertight mesh to a noisy surface point cloud by Shape-As-Points.
@@ -107,45 +118,48 @@ def shape_as_points(
     Parameters
     ----------
     target : (P, 3) the point cloud x0_hat in unit-cube coordinates (inside [0.05, 0.95]).
-    normals : (P, 3) initial oriented normals (control points start at the target).
+    normals : (P, 3) initial oriented normals of the control points.
     res, sigma : DPSR grid and smoothing.
     iterations : Adam steps; 0 gives plain DPSR of the initial points.
     lr : Adam learning rate on points and normals (unit-cube units).
     lambda_mesh, lambda_target, inside_weight : L_recon's weights (paper: 1, 10, 0.1).
+    init_points : (P, 3) initial control points; default: the target itself.
     progress : optional callable advanced once per iteration.
     """
-    dpsr = DPSR(res, sigma)
-    tgt = torch.tensor(target, dtype=torch.float32)
-    init = torch.tensor(normals, dtype=torch.float32)
-    with torch.no_grad():
-        # The scaled field is -0.5 at the (outside) corner for outward normals and +0.5 for
-        # inward ones: one global flip fixes a consistently but wrongly oriented cloud.
-        if dpsr(tgt, init)[0, 0, 0] > 0:
-            init = -init
-    pts = tgt.clone().requires_grad_(True)
-    nrm = init.clone().requires_grad_(True)
-    opt = torch.optim.Adam([pts, nrm], lr=lr)
-    losses: list[float] = []
-    for _ in range(iterations):
-        opt.zero_grad()
-        phi = dpsr(pts, nrm)
-        verts_np, _, vnormals = extract_mesh(phi.detach().numpy())
-        verts = torch.tensor(verts_np, dtype=torch.float32, requires_grad=True)
-        # w(v) = 0.1 for target points inside the current mesh (the field is positive inside).
-        inside = (interpolate(phi.detach(), tgt) > 0).numpy()
-        loss = chamfer_terms(verts, tgt, inside, lambda_mesh, lambda_target, inside_weight)
-        loss.backward()
-        dl_dphi_v = (verts.grad * torch.tensor(vnormals.copy(), dtype=torch.float32)).sum(dim=1, keepdim=True)
-        grad_phi = splat(verts.detach(), dl_dphi_v, res)[0]
-        phi.backward(grad_phi)
-        opt.step()
+    with single_thread():
+        dpsr = DPSR(res, sigma)
+        tgt = torch.tensor(target, dtype=torch.float32)
+        ctrl = tgt if init_points is None else torch.tensor(init_points, dtype=torch.float32)
+        init = torch.tensor(normals, dtype=torch.float32)
         with torch.no_grad():
-            pts.clamp_(0.02, 0.98)
-        losses.append(float(loss.detach()))
-        if progress is not None:
-            progress()
-    with torch.no_grad():
-        phi = dpsr(pts, nrm).numpy()
-    verts, faces, _ = extract_mesh(phi)
-    mesh = largest_component(trimesh.Trimesh(verts, faces, process=True))
-    return SAPResult(mesh=mesh, points=pts.detach().numpy(), normals=nrm.detach().numpy(), phi=phi, loss=losses)
+            # The scaled field is -0.5 at the (outside) corner for outward normals and +0.5 for
+            # inward ones: one global flip fixes a consistently but wrongly oriented cloud.
+            if dpsr(ctrl, init)[0, 0, 0] > 0:
+                init = -init
+        pts = ctrl.clone().requires_grad_(True)
+        nrm = init.clone().requires_grad_(True)
+        opt = torch.optim.Adam([pts, nrm], lr=lr)
+        losses: list[float] = []
+        for _ in range(iterations):
+            opt.zero_grad()
+            phi = dpsr(pts, nrm)
+            verts_np, _, vnormals = extract_mesh(phi.detach().numpy())
+            verts = torch.tensor(verts_np, dtype=torch.float32, requires_grad=True)
+            # w(v) = 0.1 for target points inside the current mesh (the field is positive inside).
+            inside = (interpolate(phi.detach(), tgt) > 0).numpy()
+            loss = chamfer_terms(verts, tgt, inside, lambda_mesh, lambda_target, inside_weight)
+            loss.backward()
+            dl_dphi_v = (verts.grad * torch.tensor(vnormals.copy(), dtype=torch.float32)).sum(dim=1, keepdim=True)
+            grad_phi = splat(verts.detach(), dl_dphi_v, res)[0]
+            phi.backward(grad_phi)
+            opt.step()
+            with torch.no_grad():
+                pts.clamp_(0.02, 0.98)
+            losses.append(float(loss.detach()))
+            if progress is not None:
+                progress()
+        with torch.no_grad():
+            phi = dpsr(pts, nrm).numpy()
+        verts, faces, _ = extract_mesh(phi)
+        mesh = largest_component(trimesh.Trimesh(verts, faces, process=True))
+        return SAPResult(mesh=mesh, points=pts.detach().numpy(), normals=nrm.detach().numpy(), phi=phi, loss=losses)

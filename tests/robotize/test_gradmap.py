@@ -1,0 +1,58 @@
+"""The Gaussian-kernel gradient map from solid particles back to x0_hat."""
+
+import numpy as np
+import pytest
+import torch
+
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.robotize.gradmap import GaussianKernelMap, solid_from_sample
+from diffusebot_cli.robotize.points import robotize_points
+from diffusebot_cli.robotize.primitives import primitive_mesh
+from diffusebot_cli.robotize.synthetic import noisy_sample
+
+
+def test_kernel_weights_match_the_formula_by_hand():
+    v = torch.tensor([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]], dtype=torch.float64, requires_grad=True)
+    u = torch.tensor([[0.5, 0.0, 0.0]], dtype=torch.float64)
+    out = GaussianKernelMap.apply(v, u, 20.0, 1.0)
+    assert torch.equal(out, u)
+    out[0, 1].backward()
+    e = np.exp(-20 * np.array([0.25, 0.25, 0.25 + 4.0]))
+    assert torch.allclose(v.grad[:, 1], torch.tensor(e / e.sum()))
+    assert torch.all(v.grad[:, [0, 2]] == 0)
+
+
+@pytest.fixture(scope="module")
+def crawler():
+    recipe = load_recipe("crawling", overrides=["robotize.sap_iterations=5"])
+    points = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=0)
+    return points, robotize_points(points, recipe)
+
+
+def test_sum_of_solid_x_spreads_positive_gradient_that_sums_to_n(crawler):
+    points, robot = crawler
+    x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
+    scale = robot.normalisation_scale
+    # undo the (constant) workspace normalisation so the loss is on the source-frame solid
+    solid_src = solid_from_sample(x0, robot) / scale
+    solid_src[:, 0].sum().backward()
+    gx = x0.grad[:, 0]
+    assert torch.all(gx > 0)
+    assert gx.sum().item() == pytest.approx(len(robot.positions), rel=1e-9)
+    assert torch.all(x0.grad[:, 1:] == 0)
+
+
+def test_solid_from_sample_returns_the_robot_and_chains_the_normalisation(crawler):
+    points, robot = crawler
+    x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
+    solid = solid_from_sample(x0, robot, alpha=20.0)
+    assert torch.allclose(solid, torch.tensor(robot.positions, dtype=torch.float64), atol=1e-6)
+    solid[:, 1].sum().backward()
+    # workspace = (source - centre) * scale, so d/d source carries the scale
+    assert x0.grad[:, 1].sum().item() == pytest.approx(len(robot.positions) * robot.normalisation_scale, rel=1e-9)
+    # a solid particle pulls hardest on the surface points next to it
+    u = torch.tensor(robot.positions[:1] / robot.normalisation_scale + robot.normalisation_center)
+    x1 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
+    GaussianKernelMap.apply(x1, u, 20.0, max(robot.workspace) / robot.normalisation_scale)[:, 2].sum().backward()
+    nearest = torch.argmin(((x1.detach() - u) ** 2).sum(1))
+    assert torch.argmax(x1.grad[:, 2]) == nearest

@@ -1,0 +1,118 @@
+"""Robotizing noisy point clouds (issue 4's test set): volume, Chamfer, watertightness, topology,
+the interior mask, and the CLI on PLY and samples.h5 inputs."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from diffusebot_cli.artifacts import read_artifact, write_artifact, write_ply
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.robotize.api import robotize_to_files
+from diffusebot_cli.robotize.points import robotize_points
+from diffusebot_cli.robotize.primitives import primitive_mesh
+from diffusebot_cli.robotize.robot import particle_spacing
+from diffusebot_cli.robotize.synthetic import chamfer, noisy_sample
+
+SHAPES = {
+    "sphere": trimesh.creation.icosphere(4, radius=1.0),
+    "box": trimesh.creation.box((1.6, 1.2, 1.0)),
+    "capsule": trimesh.creation.capsule(1.0, 0.5),
+    "torus": trimesh.creation.torus(1.0, 0.4),
+}
+# A fine lattice (spacing 0.002 in the 0.08 workspace) so the solid's particle count measures
+# the reconstruction, not the lattice's staircase.
+FINE = ["sim.dx=0.004"]
+
+
+def _truth_in_workspace(mesh, robot):
+    truth = mesh.copy()
+    truth.vertices = (truth.vertices - robot.normalisation_center) * robot.normalisation_scale
+    return truth
+
+
+def _robotize(name, overrides=()):
+    recipe = load_recipe("crawling", overrides=FINE + list(overrides))
+    robot = robotize_points(noisy_sample(SHAPES[name], seed=0), recipe)
+    return robot, _truth_in_workspace(SHAPES[name], robot), recipe
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_noisy_cloud_becomes_the_right_solid(name):
+    robot, truth, recipe = _robotize(name)
+    volume = len(robot.positions) * particle_spacing(recipe) ** 3
+    tol = 0.10 if name == "torus" else 0.05
+    assert abs(volume / truth.volume - 1) < tol
+    assert chamfer(robot.mesh, truth) < 0.02 * np.linalg.norm(truth.extents)
+    assert robot.mesh.is_watertight
+    assert robot.mesh.euler_number == truth.euler_number  # the torus keeps its hole (genus 1)
+    if name == "torus":
+        radial = np.linalg.norm(robot.positions[:, :2], axis=1)
+        assert radial.min() > 0.5 * 0.6 * robot.normalisation_scale
+
+
+def test_interior_mask_matters():
+    """With w = 1 the stray interior points drag the surface in: Chamfer grows on every shape."""
+    worse = 0
+    for name in ("capsule", "torus"):
+        masked, truth, _ = _robotize(name)
+        unmasked, _, _ = _robotize(name, ["robotize.inside_weight=1.0"])
+        worse += chamfer(unmasked.mesh, truth) > 1.1 * chamfer(masked.mesh, truth)
+    assert worse == 2
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "diffusebot_cli", *args], cwd=cwd, capture_output=True, text=True)
+
+
+def test_cli_robotizes_a_noisy_quadruped_ply_into_a_crawler(tmp_path):
+    cloud = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=1)
+    write_ply(tmp_path / "quad.ply", cloud.astype(np.float32))
+    res = _cli("robotize", "quad.ply", "--task", "crawling", "-o", "robot.h5", "--png", "robot.png", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    art = read_artifact(tmp_path / "robot.h5", "robot")
+    assert np.array_equal(np.unique(art.data["actuator"]), [0, 1, 2, 3])
+    assert art.data["source_points"].shape == (1024, 3)
+    assert art.data["mesh/faces"].shape[0] > 100
+    assert (tmp_path / "robot.png").stat().st_size > 1000
+
+
+def test_cli_samples_file_writes_one_robot_per_sample(tmp_path):
+    clouds = np.stack([noisy_sample(SHAPES["sphere"], seed=s) for s in range(2)]).astype(np.float32)
+    write_artifact(tmp_path / "samples.h5", "samples", {"points": clouds}, attrs={"prompt": "a ball", "model": "test"})
+    res = _cli("robotize", "samples.h5", "--task", "landing", "-o", "r.h5", "--set", "robotize.sap_iterations=2", cwd=tmp_path)
+    assert res.returncode == 0, res.stderr
+    first, second = read_artifact(tmp_path / "r_0.h5", "robot"), read_artifact(tmp_path / "r_1.h5", "robot")
+    assert np.all(second.data["actuator"] == -1)  # landing is passive
+    assert np.allclose(first.data["source_points"], clouds[0])
+    assert first.parents[0]["path"].endswith("samples.h5")
+
+
+def test_bad_index_is_refused_before_anything_is_written(tmp_path):
+    clouds = noisy_sample(SHAPES["sphere"], seed=0)[None].astype(np.float32)
+    write_artifact(tmp_path / "samples.h5", "samples", {"points": clouds}, attrs={"prompt": "a ball", "model": "test"})
+    with pytest.raises(DiffusebotError, match="--index 5"):
+        robotize_to_files(load_recipe("landing"), tmp_path / "r.h5", source=tmp_path / "samples.h5", index=5)
+    assert not (tmp_path / "r.h5").exists()
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        (np.random.default_rng(0).uniform(size=(10, 3)), "too few"),
+        (np.c_[np.random.default_rng(0).uniform(size=(200, 2)), np.zeros(200)], "flat or degenerate"),
+        (
+            np.c_[np.random.default_rng(0).uniform(size=(300, 2)), 1e-3 * np.random.default_rng(1).normal(size=300)],
+            "does not enclose a volume",
+        ),
+    ],
+)
+def test_clouds_that_cannot_be_robots_are_refused(tmp_path, points, message):
+    write_ply(tmp_path / "bad.ply", points.astype(np.float32))
+    with pytest.raises(DiffusebotError, match=message) as err:
+        robotize_to_files(load_recipe("crawling"), tmp_path / "r.h5", source=tmp_path / "bad.ply")
+    assert "bad.ply" in str(err.value) and "\n" not in str(err.value)
+    assert not (tmp_path / "r.h5").exists()
