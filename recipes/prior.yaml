@@ -32,3 +32,4 @@ profiles:
     warmup_steps: 5
     checkpoint_every: 10
     sheet_every: 0
+    sample_points: 128

@@ -111,7 +111,7 @@ def generate_samples(
     gen = torch.Generator().manual_seed(int(seed))
     with torch.no_grad():
         res = sample(model, torch.from_numpy(cond), n=n, steps=steps, method=method, guidance=guidance,
-                     extra=extra, generator=gen, n_points=n_points or meta.get("sample_points"),
+                     extra=extra, generator=gen, n_points=n_points,
                      on_step=on_step)
     name = meta.get("name", Path(meta["source"]).name)
     if "step" in meta:

@@ -1,4 +1,4 @@
-"""Reverse diffusion: ancestral DDPM (Eq. 8, ddpm_sampling) and respaced DDIM, with classifier-free guidance
+"""Reverse diffusion: ancestral DDPM (Eq. 10, ddpm_sampling) and respaced DDIM, with classifier-free guidance
 (Eq. 3, guidance) over one or several weighted conditions and a per-step hook for co-design."""
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ def sample(
     cond : (B, D) or (D,) condition (text or optimised embedding); None: unconditional.
     n : batch size when ``cond`` is (D,) or None.
     steps : number of reverse steps on the respaced schedule (1024 with ``ddpm`` = full ancestral).
-    method : ``ddim`` (deterministic for ``eta=0``) or ``ddpm`` (ancestral, Eq. 8).
+    method : ``ddim`` (deterministic for ``eta=0``) or ``ddpm`` (ancestral, Eq. 10).
     guidance : classifier-free guidance scale s for ``cond`` (Eq. 3).
     extra : further (condition, scale) pairs composed with ``cond`` (human feedback).
     generator : all randomness (x_T and per-step noise) comes from it, so a seed fixes the result.

@@ -38,7 +38,7 @@ class Schedule:
         alphas = 1.0 - self.betas
         self.alpha_bar = np.cumprod(alphas)
         self.alpha_bar_prev = np.append(1.0, self.alpha_bar[:-1])
-        # posterior q(x_{t-1} | x_t, x_0) variance: (1 - abar_{t-1}) / (1 - abar_t) * beta_t (Eq. 8, ddpm_sampling)
+        # posterior q(x_{t-1} | x_t, x_0) variance: (1 - abar_{t-1}) / (1 - abar_t) * beta_t (Eq. 10, ddpm_sampling)
         self.posterior_variance = self.betas * (1 - self.alpha_bar_prev) / (1 - self.alpha_bar)
         self.posterior_log_variance = np.log(np.append(self.posterior_variance[1], self.posterior_variance[1:]))
 
@@ -85,7 +85,7 @@ class Schedule:
         return (x_t - ab.sqrt() * x0) / (1 - ab).sqrt()
 
     def posterior_mean(self, x0: torch.Tensor, x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
-        """Mean of q(x_{t-1} | x_t, x0); with x0 = x0_hat this equals Eq. 8's
+        """Mean of q(x_{t-1} | x_t, x0); with x0 = x0_hat this equals Eq. 10's
         (x_t - beta_t / sqrt(1 - abar_t) eps) / sqrt(alpha_t)."""
         b = self._take(self.betas, t)
         ab = self._take(self.alpha_bar, t)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -68,6 +69,8 @@ def load_prior(weights: str | Path | None = None) -> tuple[PointDiffusionTransfo
         except Exception as exc:  # safetensors raises several types for corrupt files
             raise DiffusebotError(f"{path}: not a readable safetensors file ({exc})") from None
         cfg = TransformerConfig(**meta["model"]) if "model" in meta else POINT_E_TEXTVEC
+        if "sample_points" in meta:  # n_ctx only sets the default point count of samples
+            cfg = replace(cfg, n_ctx=int(meta["sample_points"]))
     else:
         try:
             state = torch.load(path, map_location="cpu", weights_only=True)
@@ -84,13 +87,15 @@ def load_prior(weights: str | Path | None = None) -> tuple[PointDiffusionTransfo
     return model.eval(), meta
 
 
-def ship(src: Path) -> Path:
-    """Install a trained EMA weights file as the package's shipped prior (atomic copy)."""
-    import shutil
+def ship(src: Path, **meta_updates) -> Path:
+    """Install a trained EMA weights file as the package's shipped prior; ``meta_updates``
+    (e.g. ``sample_points``) are merged into its metadata."""
+    from safetensors import safe_open
+    from safetensors.torch import load_file
 
     load_prior(src)  # refuse to ship a file that does not load
+    with safe_open(str(src), framework="pt") as f:
+        meta = json.loads((f.metadata() or {}).get("diffusebot", "{}"))
+    meta.update(meta_updates)
     WEIGHTS_DIR.mkdir(parents=True, exist_ok=True)
-    tmp = SHIPPED.with_name(SHIPPED.name + ".tmp")
-    shutil.copyfile(src, tmp)
-    tmp.replace(SHIPPED)
-    return SHIPPED
+    return save_weights(SHIPPED, load_file(str(src)), meta)

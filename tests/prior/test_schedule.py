@@ -35,12 +35,12 @@ def test_respaced_keeps_alpha_bar_at_its_timesteps():
     np.testing.assert_allclose(r.alpha_bar, s.alpha_bar[r.timesteps], rtol=1e-9)
 
 
-def test_posterior_mean_matches_ddpm_eq8():
+def test_posterior_mean_matches_ddpm_eq10():
     s = Schedule.cosine()
     g = torch.Generator().manual_seed(1)
     xt, eps = torch.randn(2, 10, 3, generator=g), torch.randn(2, 10, 3, generator=g)
     t = torch.tensor([5, 700])
     x0 = s.x0_from_eps(xt, t, eps)
     beta, ab = s._take(s.betas, t), s.alpha_bar_t(t)
-    eq8 = (xt - beta / (1 - ab).sqrt() * eps) / (1 - beta).sqrt()
-    torch.testing.assert_close(s.posterior_mean(x0, xt, t), eq8, atol=1e-4, rtol=1e-4)
+    eq10 = (xt - beta / (1 - ab).sqrt() * eps) / (1 - beta).sqrt()
+    torch.testing.assert_close(s.posterior_mean(x0, xt, t), eq10, atol=1e-4, rtol=1e-4)

@@ -1,0 +1,46 @@
+"""The training recipe: a quick run checkpoints, resumes, and its EMA weights load and sample."""
+
+import json
+
+import pytest
+import torch
+
+from diffusebot_cli.errors import RecipeError
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.train import EMA, load_train_config, train_prior
+from diffusebot_cli.prior.weights import load_prior
+
+from ..conftest import REPO
+
+RECIPE = REPO / "recipes" / "prior.yaml"
+
+
+def test_quick_run_checkpoints_resumes_and_loads(tmp_path):
+    cfg = load_train_config(RECIPE, "quick", ["max_steps=10", "corpus.per_family=2", "log_every=5"])
+    path = train_prior(cfg, tmp_path, log=lambda m: None)
+    rows = [json.loads(x) for x in (tmp_path / "train.log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == [5, 10] and all(r["loss"] > 0 for r in rows)
+    cfg.max_steps = 15
+    train_prior(cfg, tmp_path, resume=True, log=lambda m: None)
+    assert torch.load(tmp_path / "checkpoint.pt", weights_only=False)["step"] == 15
+    model, meta = load_prior(path)
+    assert meta["step"] == 15 and meta["final"] and model.config.width == cfg.model.width
+    out = sample(model, torch.zeros(384), n=2, steps=2, generator=torch.Generator().manual_seed(0)).x0
+    assert out.shape == (2, cfg.sample_points, 3)
+
+
+def test_recipe_refuses_unknown_keys_and_profiles():
+    with pytest.raises(RecipeError, match="unknown recipe key 'model.depth'"):
+        load_train_config(RECIPE, "quick", ["model.depth=3"])
+    with pytest.raises(RecipeError, match="no profile 'huge'"):
+        load_train_config(RECIPE, "huge")
+
+
+def test_ema_moves_toward_the_weights():
+    lin = torch.nn.Linear(2, 2)
+    ema = EMA(lin, 0.5)
+    with torch.no_grad():
+        lin.weight.add_(1.0)
+    before = ema.model.weight.clone()
+    ema.update(lin, step=100)  # decay min(0.5, 101/110) = 0.5: halfway
+    torch.testing.assert_close(ema.model.weight, 0.5 * before + 0.5 * lin.weight)
