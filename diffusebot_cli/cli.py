@@ -128,6 +128,55 @@ def robotize_command(
         console.status(f"wrote {path}: {len(robot.positions)} particles, {groups} actuator groups")
 
 
+@app.command("simulate")
+def simulate_command(
+    robot: Annotated[Path, typer.Argument(help="robot.h5 (or design.h5) to simulate")],
+    task: Annotated[str | None, typer.Option("--task", help="task to run (default: the robot's own task)")] = None,
+    controller: Annotated[Path | None, typer.Option("--controller", help="controller JSON (default: the task's prescribed one)")] = None,
+    frames: Annotated[int | None, typer.Option("--frames", help="frames to simulate (default: the recipe's sim.frames)")] = None,
+    arch: Annotated[str | None, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda (default: the recipe's)")] = None,
+    output: Annotated[Path, typer.Option("--output", "-o", help="rollout artifact to write (.h5)")] = Path("rollout.h5"),
+    video: Annotated[Path | None, typer.Option("--video", help="also render the rollout (.mp4 or .gif)")] = None,
+    png: Annotated[Path | None, typer.Option("--png", help="also save the last frame as a PNG")] = None,
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Simulate a robot on a task with the differentiable MPM solver; write the rollout and its score."""
+    from diffusebot_cli.artifacts import read_artifact
+    from diffusebot_cli.sim.simulate import renderer_for, simulate_file, write_rollout
+
+    if frames is not None and frames <= 0:
+        raise DiffusebotError(f"--frames must be positive, got {frames}")
+    if video is not None and video.suffix.lower() not in (".mp4", ".gif"):
+        raise DiffusebotError(f"--video {video}: expected a .mp4 or .gif file name")
+    if task is None:
+        task = str(read_artifact(robot, ("robot", "design")).attrs.get("task", ""))
+        if not task:
+            raise DiffusebotError(f"{robot}: no task attribute; pass --task")
+    loaded = load_task_recipe(task, recipe, profile, sets)
+    n = frames or loaded.sim.frames
+    with console.progress(f"simulating {loaded.task}", total=n) as bar:
+        res = simulate_file(robot, loaded, controller, frames=frames, arch=arch, on_frame=lambda f: bar.advance())
+    parents = [robot] + ([controller] if controller else [])
+    write_rollout(output, res, loaded, parents=parents, seed=OPTIONS["seed"])
+    if res.failed:
+        console.error(f"{robot}: failed rollout ({res.trajectory.failure}); wrote {output} with failed=true")
+    else:
+        console.status(f"wrote {output}: {loaded.task} metric {res.metric:.4f} (loss {res.loss:.4f})")
+    if video is not None or png is not None:
+        from diffusebot_cli.sim.render import write_png, write_video
+
+        renderer = renderer_for(res)
+        if video is not None:
+            write_video(video, renderer.frames())
+            console.status(f"wrote {video}")
+        if png is not None:
+            write_png(png, renderer.frame(len(renderer.positions) - 1))
+            console.status(f"wrote {png}")
+    typer.echo(f"{res.metric:.6f}" if not res.failed else "nan")
+
+
 @app.command("generate")
 def generate_command(
     prompt: Annotated[str | None, typer.Option("--prompt", help="text prompt, e.g. 'a four-legged animal'")] = None,
@@ -290,6 +339,37 @@ def codesign_command(
 
         render_design_video(output, video)
         console.status(f"wrote {video}")
+
+
+@app.command("baseline")
+def baseline_command(
+    method: Annotated[str, typer.Option("--method", help="particle, voxel, implicit, cppn or diffaqua")],
+    task: Annotated[str, typer.Option("--task", help="task to design a robot for")],
+    inits: Annotated[int | None, typer.Option("--inits", help="random initialisations, best kept (default: baseline.inits)")] = None,
+    arch: Annotated[str, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda")] = "auto",
+    output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write (.h5)")] = Path("design.h5"),
+    recipe: RecipeOpt = None,
+    profile: ProfileOpt = "quick",
+    sets: SetOpt = None,
+) -> None:
+    """Co-optimise a baseline design representation and its controller with simulator gradients (Table 2)."""
+    from diffusebot_cli.design.baselines.run import baseline_steps, check_method, run_baseline, write_baseline
+
+    check_method(method)
+    if inits is not None and inits < 1:
+        raise DiffusebotError(f"--inits must be at least 1, got {inits}")
+    loaded = load_task_recipe(task, recipe, profile, sets)
+    n = loaded.baseline.inits if inits is None else inits
+    steps = baseline_steps(loaded)
+    with console.progress(f"{method} on {loaded.task}", total=n * (steps + 1)) as bar:
+        def report(i: int, step: int, score: float) -> None:
+            bar.advance()
+            bar.update(description=f"{method} on {loaded.task}: init {i + 1}/{n} step {step}/{steps} score {score:.4f}")
+
+        result = run_baseline(method, loaded, seed=OPTIONS["seed"], inits=n, progress=report, arch=arch)
+    write_baseline(output, result, loaded, seed=OPTIONS["seed"])
+    console.status(f"wrote {output}: {method} score {result.score:.4f} (best of {n}: "
+                   f"{', '.join(f'{s:.4f}' for s in result.init_scores)}), {len(result.robot.positions)} particles")
 
 
 def main() -> None:

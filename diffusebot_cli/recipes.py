@@ -138,12 +138,12 @@ class SimConfig:
     dt: float = _f(2e-4, "substep time step, s (a frame is substeps * dt = 3.4 ms; 100 frames = 0.34 s)")
     dx: float = _f(0.01, "grid cell edge, units (the grid is a box sized to the task, not the unit cube)")
     particles_per_cell: int = _f(2, "particles per cell edge: particle spacing is dx / particles_per_cell")
-    youngs_modulus: float = _f(3e4, "Young's modulus of robot material")
+    youngs_modulus: float = _f(1e5, "Young's modulus of robot material (wave speed sqrt(E/rho) = 10: CFL 0.2 at dx 0.01)")
     poisson_ratio: float = _f(0.3, "Poisson ratio")
     density: float = _f(1e3, "mass density")
-    object_youngs_modulus: float = _f(1e5, "Young's modulus of task objects (gripped cube, moved box)")
-    object_density: float = _f(1e3, "mass density of task objects")
-    actuation_strength: float = _f(3e4, "muscle stress scale s in s * a(t) * F d d^T F^T")
+    object_youngs_modulus: float = _f(2e5, "Young's modulus of task objects (gripped cube, moved box)")
+    object_density: float = _f(2e3, "mass density of task objects (E/rho as the robot's: same stable dt)")
+    actuation_strength: float = _f(3e4, "muscle stress scale s in s * a(t) * F d d^T F^T (kept below the shear modulus so |a| <= 1 cannot stretch a fibre without bound)")
     friction: float = _f(0.5, "Coulomb friction coefficient of ground and colliders")
     gravity: float = _f(-9.8, "gravity along y")
     dtype: str = _f("float32", "float32 or float64")
@@ -206,6 +206,28 @@ class CodesignConfig:
 
 
 @dataclass
+class BaselineConfig:
+    """Baseline design representations co-optimised with the simulator (Table 2, appendix)."""
+
+    inits: int = _f(20, "random initialisations per baseline; the best one is kept (paper: 20)")
+    steps: int = _f(0, "design/controller gradient steps per initialisation; 0: K x co-design times (co-design's budget)")
+    threshold: float = _f(0.5, "occupancy below which a lattice site is not a particle")
+    occupancy_bias: float = _f(1.0, "added to the occupancy logit so near-zero initial outputs mean solid")
+    stiffness_range: list[float] = _f([0.5, 2.0], "Young's modulus range as multiples of sim.youngs_modulus")
+    lr_particle: float = _f(0.01, "design learning rate of the particle-based representation (paper: 0.01)")
+    lr_voxel: float = _f(0.01, "design learning rate of the voxel-based representation (paper: 0.01)")
+    lr_implicit: float = _f(0.001, "design learning rate of the implicit function (paper: 0.001)")
+    lr_cppn: float = _f(0.001, "design learning rate of Diff-CPPN (paper: 0.001)")
+    lr_diffaqua: float = _f(0.01, "design learning rate of the DiffAqua-style barycenter (not in the paper)")
+    voxel_particles: int = _f(4, "voxel edge of the voxel-based representation, in particle spacings")
+    diffaqua_shapes: list[str] = _f(
+        ["quadruped", "camel", "horned", "biped", "turtle", "ball", "box", "table"],
+        "corpus shape families whose solids the DiffAqua-style barycenter interpolates",
+    )
+    diffaqua_points: int = _f(512, "sample points per basis solid of the DiffAqua-style barycenter")
+
+
+@dataclass
 class Recipe:
     """A resolved recipe: the task, its fixed setup and the chosen profile's sections."""
 
@@ -217,6 +239,7 @@ class Recipe:
     prior: PriorConfig = field(default_factory=PriorConfig)
     embed_opt: EmbedOptConfig = field(default_factory=EmbedOptConfig)
     codesign: CodesignConfig = field(default_factory=CodesignConfig)
+    baseline: BaselineConfig = field(default_factory=BaselineConfig)
 
 
 SECTIONS: dict[str, type] = {
@@ -225,6 +248,7 @@ SECTIONS: dict[str, type] = {
     "prior": PriorConfig,
     "embed_opt": EmbedOptConfig,
     "codesign": CodesignConfig,
+    "baseline": BaselineConfig,
 }
 
 
@@ -384,6 +408,12 @@ def check_recipe(recipe: Recipe) -> None:
         (len(recipe.setup.workspace) == 3, "setup.workspace must have 3 entries"),
         (len(recipe.setup.initial_velocity) == 3, "setup.initial_velocity must have 3 entries"),
         (set(recipe.setup.actuator_axes) <= set("xyz"), "setup.actuator_axes may only contain x, y, z"),
+        (recipe.baseline.inits >= 1, "baseline.inits must be at least 1"),
+        (recipe.baseline.steps >= 0, "baseline.steps must not be negative"),
+        (0.0 < recipe.baseline.threshold < 1.0, "baseline.threshold must lie in (0, 1)"),
+        (len(recipe.baseline.stiffness_range) == 2 and 0 < recipe.baseline.stiffness_range[0] <= recipe.baseline.stiffness_range[1],
+         "baseline.stiffness_range must be [low, high] with 0 < low <= high"),
+        (recipe.baseline.voxel_particles >= 1, "baseline.voxel_particles must be at least 1"),
     ]
     for ok, message in rules:
         if not ok:

@@ -229,13 +229,15 @@ class Kernels:
                     if b < self.n_box[None]:
                         q = ti.abs(node - self.box_c[b]) - self.box_h[b]
                         if q.max() <= 1e-3 * dx:  # tolerance: faces on grid nodes count as inside
-                            # inside the box: push out through the nearest face; on edges and
-                            # corners the top/bottom face wins so the box supports what rests on it
+                            # inside the box: push out through the nearest face, except that nodes
+                            # within 1.5 cells of the top/bottom face use it: a stick only 2 cells
+                            # wide would otherwise brake a robot resting on it with side normals
                             ax = 1
-                            if q[0] > q[1] and q[0] >= q[2]:
-                                ax = 0
-                            elif q[2] > q[1] and q[2] > q[0]:
-                                ax = 2
+                            if q[1] < -1.5 * dx:
+                                if q[0] > q[1] and q[0] >= q[2]:
+                                    ax = 0
+                                elif q[2] > q[1] and q[2] > q[0]:
+                                    ax = 2
                             nrm = ti.Vector.zero(float, 3)
                             for d in ti.static(range(3)):
                                 if d == ax:

@@ -10,7 +10,7 @@ def _centre(x):
     return x - (x.min(0) + x.max(0)) / 2
 
 
-def box(size, spacing, E=3e4):
+def box(size, spacing, E=1e5):
     """A passive box of particles."""
     half = np.asarray(size) / 2
     x = _centre(particle_lattice(-half, half, spacing))
@@ -25,7 +25,7 @@ def split(robot, axis, fibre=(0.0, 1.0, 0.0)):
     return RobotSpec(x, ids, np.tile(fibre, (len(x), 1)), robot.stiffness)
 
 
-def quadruped(spacing, E=3e4):
+def quadruped(spacing, E=1e5):
     """A 0.08 x 0.04 x 0.06 body slab on four 0.02-wide, 0.03-high legs; one actuator per leg
     quadrant in x-z (group 2 * (x > 0) + (z > 0)), fibres along gravity."""
     body = particle_lattice([-0.04, 0.0, -0.03], [0.04, 0.01, 0.03], spacing)

@@ -34,9 +34,14 @@ def test_crawling_prescribed_gait_moves_a_quadruped_and_rest_does_not():
     assert still < 0.2 * moved
 
 
-def test_hurdling_ramp_launches_the_robot_forward():
-    dist, _, ep = score("hurdling", robots.split(robots.box([0.06, 0.04, 0.04], H), 0))
-    assert dist > 0.01
+def test_hurdling_metric_is_signed_travel_toward_the_obstacle():
+    # the prescribed ramp drives the obstacle-side group harder; swapping the two channels
+    # mirrors the push, so the signed x travel must flip
+    robot = robots.split(robots.box([0.06, 0.04, 0.04], H), 0)
+    ramp, _, ep = score("hurdling", robot)
+    table = ep.controller.values.detach().numpy()
+    swapped, _, _ = score("hurdling", robot, controller=SequenceController(table[:, ::-1].copy()))
+    assert abs(ramp) > 0.01 and abs(swapped) > 0.01 and ramp * swapped < 0
     assert ep.info["obstacle"].center[0] > 0.07  # the obstacle is ahead, along +x
 
 

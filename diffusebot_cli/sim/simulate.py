@@ -1,0 +1,134 @@
+"""``diffusebot simulate``: a robot artifact + a task -> a rollout artifact (and a video).
+
+Also the one-call evaluator the design loops use: ``evaluate(robot, recipe)`` returns the metric
+and loss of the prescribed (or a given) controller's rollout.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from diffusebot_cli.artifacts import read_artifact, write_artifact
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.recipes import Recipe, recipe_to_dict
+from diffusebot_cli.sim.controllers import Controller, load_controller
+from diffusebot_cli.sim.mpm import Trajectory
+from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
+from diffusebot_cli.sim.tasks.base import spacing_of
+
+
+@dataclass
+class SimResult:
+    """A finished rollout with its score."""
+
+    episode: Episode
+    trajectory: Trajectory
+    metric: float
+    loss: float
+
+    @property
+    def failed(self) -> bool:
+        return self.trajectory.failed
+
+
+def evaluate(
+    robot: RobotSpec,
+    recipe: Recipe,
+    controller: Controller | None = None,
+    frames: int | None = None,
+    arch: str | None = None,
+    on_frame: Callable[[int], None] | None = None,
+) -> SimResult:
+    """Simulate ``robot`` on the recipe's task (forward only) and score it.
+
+    A failed rollout (blow-up, particles leaving the grid) gets metric ``nan`` and loss ``inf``.
+    """
+    task = get_task(recipe.task)
+    ep = task.build(robot, recipe, arch=arch or recipe.sim.arch, frames=frames)
+    with torch.no_grad():
+        traj = ep.run(controller=controller, on_frame=on_frame)
+        if traj.failed:
+            return SimResult(ep, traj, float("nan"), float("inf"))
+        return SimResult(ep, traj, task.metric(traj, ep), float(task.loss(traj, ep)))
+
+
+def load_robot(path: str | Path, recipe: Recipe) -> RobotSpec:
+    """Read a robot (or design) artifact and check it was built on the recipe's particle lattice."""
+    art = read_artifact(path, ("robot", "design"))
+    stored = (art.config or {}).get("sim") or {}
+    if stored.get("dx") and stored.get("particles_per_cell"):
+        built = stored["dx"] / stored["particles_per_cell"]
+        if not np.isclose(built, spacing_of(recipe), rtol=1e-6):
+            raise DiffusebotError(
+                f"{path}: robot was built at particle spacing {built:g} but the recipe simulates at "
+                f"{spacing_of(recipe):g}; robotize it again with the same --profile"
+            )
+    return RobotSpec.from_data(art.data)
+
+
+def simulate_file(
+    robot_path: str | Path,
+    recipe: Recipe,
+    controller_path: str | Path | None = None,
+    frames: int | None = None,
+    arch: str | None = None,
+    on_frame: Callable[[int], None] | None = None,
+) -> SimResult:
+    """What ``diffusebot simulate`` runs: load, simulate, score."""
+    robot = load_robot(robot_path, recipe)
+    controller = load_controller(controller_path) if controller_path else None
+    if controller is not None and controller.n_act != max(robot.n_act, 1):
+        raise DiffusebotError(
+            f"{controller_path}: controller drives {controller.n_act} actuators, the robot has {robot.n_act}"
+        )
+    return evaluate(robot, recipe, controller, frames, arch, on_frame)
+
+
+def _frames_and_actuation(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """Finite per-frame positions and the actuation at each stored frame (T rows each)."""
+    traj = res.trajectory
+    states = traj.states
+    if not np.isfinite(states[-1].numpy()).all():
+        states = states[:-1]  # the frame that blew up holds NaN; keep the frames before it
+    pos = np.stack([s[:, 0:3].numpy() for s in states]).astype(np.float32)
+    acts = [a.detach().numpy() for a in traj.actions]
+    n_act = acts[0].shape[0] if acts else max(res.episode.sim.particles.n_actuators, 1)
+    rows = np.zeros((len(pos), n_act), dtype=np.float32)
+    for i in range(min(len(acts), len(pos))):
+        rows[i] = acts[i]
+    if len(acts) and len(pos) > len(acts):
+        rows[len(acts):] = acts[-1]  # the final frame shows the last applied actuation
+    return pos, rows
+
+
+def write_rollout(path: str | Path, res: SimResult, recipe: Recipe, parents: tuple = (), seed: int | None = None) -> Path:
+    """Write the rollout artifact: per-frame positions and actuation, body ids, score."""
+    pos, act = _frames_and_actuation(res)
+    attrs = {
+        "task": recipe.task,
+        "metric": res.metric,
+        "loss": res.loss,
+        "failed": bool(res.failed),
+        "failure": res.trajectory.failure,
+        "frame_dt": res.episode.sim.scene.frame_dt,
+        "n_robot": res.episode.n_robot,
+        "glued": np.flatnonzero(res.episode.sim.particles.glued).astype(np.int64),
+    }
+    data = {"positions": pos, "actuation": act, "body": res.episode.sim.particles.body.astype(np.int32)}
+    return write_artifact(path, "rollout", data, config=recipe_to_dict(recipe), seed=seed, parents=parents, attrs=attrs)
+
+
+def renderer_for(res: SimResult, size: tuple[int, int] = (640, 400)):
+    """A ``RolloutRenderer`` for a simulation result."""
+    from diffusebot_cli.sim.render import RolloutRenderer
+
+    pos, act = _frames_and_actuation(res)
+    p = res.episode.sim.particles
+    return RolloutRenderer(pos, p.body, p.actuator, p.glued, act, res.episode.sim.scene.colliders,
+                           res.episode.sim.scene.spacing, res.episode.sim.scene.frame_dt,
+                           title=res.episode.task, size=size)
