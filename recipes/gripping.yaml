@@ -55,6 +55,7 @@ profiles:
       train_iters_per_epoch: 4
       top_k: 4
       batch_size: 4
+      learning_rate: 0.05
     codesign:
       t_max: 400
       t_min: 0

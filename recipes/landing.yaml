@@ -46,6 +46,7 @@ profiles:
       train_iters_per_epoch: 4
       top_k: 4
       batch_size: 4
+      learning_rate: 0.05
     codesign:
       t_max: 150
       t_min: 0
