@@ -372,6 +372,36 @@ def baseline_command(
                    f"{', '.join(f'{s:.4f}' for s in result.init_scores)}), {len(result.robot.positions)} particles")
 
 
+@app.command("table")
+def table_command(
+    output: Annotated[Path, typer.Option("--output", "-o", help="run folder (cells are cached here; rerun to resume)")] = Path(
+        "runs/table"
+    ),
+    profile: ProfileOpt = "quick",
+    tasks: Annotated[str, typer.Option("--tasks", help="comma-separated tasks")] = ",".join(
+        ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
+    ),
+    tables: Annotated[str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5")] = "1,2,5",
+    n: Annotated[int, typer.Option("--n", help="samples (seeds) per cell")] = 20,
+    workers: WorkersOpt = 0,
+    ray_address: RayAddressOpt = None,
+    ray: RayOpt = False,
+) -> None:
+    """Measure the paper's Tables 1, 2 and 5 and write them as Markdown, CSV and PNG."""
+    from diffusebot_cli.design.paper_tables import TableRun, run_tables
+    from diffusebot_cli.recipes import recipe_path
+
+    task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
+    for task in task_list:
+        recipe_path(task)  # an unknown task stops here, before hours of work
+    run = TableRun(output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers,
+                   ray_address=_ray_address(ray_address, ray))
+    written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list)
+    for name, paths in written.items():
+        console.out_console.print(paths["md"].read_text())
+        console.status(f"Table {name}: {paths['md']}, {paths['csv']}, {paths['png']}")
+
+
 def main() -> None:
     """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
     try:

@@ -1,0 +1,148 @@
+"""The paper's Tables 1, 2 and 5 as :class:`~diffusebot_cli.design.table.TableSpec` rows.
+
+Every row draws the same seeds (``seed + i`` for sample i, one sample per seed), so a sample of the
+"embedding optimisation" row and of the "+ co-design" row start from the same x_T, as the paper's
+sample-level comparison requires. Intermediate products (optimised embeddings, the finetuned
+prior, co-design runs) live in the table's run folder and are reused by every row that needs them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from diffusebot_cli.design.codesign import codesign_for_task
+from diffusebot_cli.design.embed_opt import embed_opt_for_task, load_state
+from diffusebot_cli.design.evaluate import evaluate_all
+from diffusebot_cli.design.objective import evaluator_factory
+from diffusebot_cli.design.table import TableSpec
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.text import embed_prompts
+from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.recipes import Recipe, load_recipe
+
+# Table 5's manually designed text (paper Sec. 3.4)
+MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
+BASELINES = ("particle", "voxel", "implicit", "cppn", "diffaqua")
+
+
+@dataclass
+class TableRun:
+    """Shared settings and the run folder of one ``diffusebot table`` invocation."""
+
+    folder: Path
+    profile: str = "quick"
+    n: int = 20
+    seed: int = 0
+    workers: int = 0
+    ray_address: str | None = None
+
+    def recipe(self, task: str) -> Recipe:
+        return load_recipe(task, self.profile)
+
+    def embedding(self, task: str, mode: str = "embedding") -> Path:
+        """The run folder's embed-opt checkpoint for ``task`` (run, or resumed, to completion)."""
+        out = self.folder / "embed-opt" / f"{task}-{mode}" / "embedding.h5"
+        recipe = self.recipe(task)
+        if out.exists():
+            state, _ = load_state(out, recipe, mode=mode)
+            if state.epochs_done >= recipe.embed_opt.epochs:
+                return out
+        embed_opt_for_task(recipe, out, mode=mode, seed=self.seed, resume=out.exists(), workers=self.workers,
+                           ray_address=self.ray_address)
+        return out
+
+    def sample_scores(self, task: str, cond: np.ndarray | None, weights: Path | None = None) -> list[float]:
+        """Scores of ``n`` seeded samples from ``cond`` under the prescribed controller."""
+        recipe = self.recipe(task)
+        model, _ = load_prior(weights or recipe.prior.weights or None)
+        c = None if cond is None else torch.from_numpy(np.asarray(cond, np.float32))
+        points = [
+            sample(model, c, n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
+                   guidance=recipe.prior.guidance_scale, generator=torch.Generator().manual_seed(self.seed + i)).x0[0]
+            .numpy()
+            for i in range(self.n)
+        ]
+        results = evaluate_all(evaluator_factory(recipe), points, workers=self.workers, ray_address=self.ray_address,
+                               description=f"{task}: scoring samples")
+        return [r.score for r in results]
+
+    def optimised(self, task: str) -> np.ndarray:
+        from diffusebot_cli.artifacts import read_artifact
+
+        return read_artifact(self.embedding(task), "embedding").data["embedding"]
+
+    def codesign_scores(self, task: str) -> list[float]:
+        recipe = self.recipe(task)
+        out = self.folder / "codesign" / f"{task}.h5"
+        _, outcomes = codesign_for_task(recipe, out, cond=self.optimised(task), n=self.n, seed=self.seed,
+                                        workers=self.workers, ray_address=self.ray_address)
+        return [o.score for o in outcomes]
+
+
+def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
+    """Table 1: no optimisation / embedding optimisation / + diffusion as co-design."""
+    model_dim = load_prior(None)[0].config.cond_dim
+    return TableSpec(
+        "Table 1",
+        "physical utility with embedding optimisation (EO) and diffusion as co-design (CD)",
+        (
+            ("none", lambda task: run.sample_scores(task, np.zeros(model_dim, np.float32))),
+            ("EO", lambda task: run.sample_scores(task, run.optimised(task))),
+            ("EO + CD", run.codesign_scores),
+        ),
+        tasks,
+    )
+
+
+def table2(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
+    """Table 2: the five baselines (best of their initialisations) and DiffuseBot (best of n samples)."""
+    from diffusebot_cli.design.baselines import run_baseline
+
+    def baseline_row(method: str):
+        def fn(task: str) -> list[float]:
+            recipe = run.recipe(task)
+            result = run_baseline(method, recipe, seed=run.seed)
+            return [float(result.score)]
+
+        return fn
+
+    rows = tuple((method, baseline_row(method)) for method in BASELINES)
+    rows += (("DiffuseBot", lambda task: [max(run.codesign_scores(task))]),)
+    return TableSpec("Table 2", "comparison with baselines (best of initialisations / samples)", rows, tasks)
+
+
+def table5(run: TableRun) -> TableSpec:
+    """Table 5 (crawling): manual text vs finetuning the prior vs embedding optimisation."""
+
+    def finetuned(task: str) -> list[float]:
+        weights = run.embedding(task, mode="finetune").with_name("finetuned.safetensors")
+        return run.sample_scores(task, np.zeros(load_prior(weights)[0].config.cond_dim, np.float32), weights=weights)
+
+    return TableSpec(
+        "Table 5",
+        "ablation on embedding optimisation (crawling): MT manual text, FT finetuning",
+        (
+            ("MT", lambda task: run.sample_scores(task, embed_prompts([MANUAL_TEXT])[0])),
+            ("FT", finetuned),
+            ("EO", lambda task: run.sample_scores(task, run.optimised(task))),
+        ),
+        ("crawling",),
+    )
+
+
+def run_tables(run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...]) -> dict[str, dict[str, Path]]:
+    """Compute and write the requested tables (``1``, ``2``, ``5``) into the run folder."""
+    from diffusebot_cli.design.table import write_table
+    from diffusebot_cli.errors import DiffusebotError
+
+    builders = {"1": lambda: table1(run, tasks), "2": lambda: table2(run, tasks), "5": lambda: table5(run)}
+    unknown = [t for t in tables if t not in builders]
+    if unknown:
+        raise DiffusebotError(f"--tables: unknown table '{unknown[0]}' (expected 1, 2 or 5)")
+    if run.n < 1:
+        raise DiffusebotError(f"--n must be at least 1, got {run.n}")
+    return {name: write_table(builders[name](), run.folder) for name in tables}
