@@ -15,6 +15,10 @@ import math
 import torch
 
 
+# The 8 corners of a grid cell, as offsets from its lowest node.
+_OFFSETS = torch.tensor([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+
+
 def _corners(points: torch.Tensor, res: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Flat indices (P, 8) and trilinear weights (P, 8) of the periodic grid nodes around points.
 
@@ -23,18 +27,11 @@ def _corners(points: torch.Tensor, res: int) -> tuple[torch.Tensor, torch.Tensor
     """
     g = points * res
     base = torch.floor(g.detach())
-    frac = g - base
-    base = base.long()
-    idx, wts = [], []
-    for dx in (0, 1):
-        for dy in (0, 1):
-            for dz in (0, 1):
-                off = torch.tensor([dx, dy, dz], device=points.device)
-                node = torch.remainder(base + off, res)
-                idx.append((node[:, 0] * res + node[:, 1]) * res + node[:, 2])
-                w = torch.where(off.bool(), frac, 1 - frac)
-                wts.append(w.prod(dim=1))
-    return torch.stack(idx, dim=1), torch.stack(wts, dim=1)
+    frac = (g - base)[:, None, :]  # (P, 1, 3)
+    node = torch.remainder(base.long()[:, None, :] + _OFFSETS, res)  # (P, 8, 3)
+    idx = (node[..., 0] * res + node[..., 1]) * res + node[..., 2]
+    wts = torch.where(_OFFSETS.bool(), frac, 1 - frac).prod(dim=2)
+    return idx, wts
 
 
 def splat(points: torch.Tensor, values: torch.Tensor, res: int) -> torch.Tensor:

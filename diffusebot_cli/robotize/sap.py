@@ -60,6 +60,7 @@ def extract_mesh(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def chamfer_terms(
     verts: torch.Tensor,
     target: torch.Tensor,
+    target_tree: cKDTree,
     target_inside: np.ndarray,
     lambda_mesh: float,
     lambda_target: float,
@@ -67,12 +68,12 @@ def chamfer_terms(
 ) -> torch.Tensor:
     """The modified Chamfer loss L_recon (paper Sec. 2.3): mesh-to-target plus weighted target-to-mesh.
 
-    Distances are unsquared Euclidean; nearest neighbours are found with KD-trees and the
-    distances recomputed in torch so the gradient reaches the vertices.
+    Distances are unsquared Euclidean; nearest neighbours are found with KD-trees (the target's
+    is built once per fit) and the distances recomputed in torch so the gradient reaches the vertices.
     """
     v_np = verts.detach().numpy()
     t_np = target.detach().numpy()
-    _, nn_t = cKDTree(t_np).query(v_np)  # for every vertex: its nearest target point
+    _, nn_t = target_tree.query(v_np)  # for every vertex: its nearest target point
     _, nn_v = cKDTree(v_np).query(t_np)  # for every target point: its nearest vertex
     d_mesh = (verts - target[nn_t]).norm(dim=1)
     d_target = (target - verts[nn_v]).norm(dim=1)
@@ -129,6 +130,7 @@ def shape_as_points(
     with single_thread():
         dpsr = DPSR(res, sigma)
         tgt = torch.tensor(target, dtype=torch.float32)
+        tree = cKDTree(target)
         ctrl = tgt if init_points is None else torch.tensor(init_points, dtype=torch.float32)
         init = torch.tensor(normals, dtype=torch.float32)
         with torch.no_grad():
@@ -147,7 +149,7 @@ def shape_as_points(
             verts = torch.tensor(verts_np, dtype=torch.float32, requires_grad=True)
             # w(v) = 0.1 for target points inside the current mesh (the field is positive inside).
             inside = (interpolate(phi.detach(), tgt) > 0).numpy()
-            loss = chamfer_terms(verts, tgt, inside, lambda_mesh, lambda_target, inside_weight)
+            loss = chamfer_terms(verts, tgt, tree, inside, lambda_mesh, lambda_target, inside_weight)
             loss.backward()
             dl_dphi_v = (verts.grad * torch.tensor(vnormals.copy(), dtype=torch.float32)).sum(dim=1, keepdim=True)
             grad_phi = splat(verts.detach(), dl_dphi_v, res)[0]
