@@ -13,6 +13,7 @@ profiles:
   paper:
     # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
     sim: {frames: 100, substeps: 17}
+    baseline: {inits: 20}  # Table 2: best of 20 random initialisations
     robotize: {grid_resolution: 128}
     prior: {sampler: ddim, steps: 64}
     embed_opt:
@@ -34,6 +35,7 @@ profiles:
   quick:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
     sim: {frames: 100, substeps: 17}
+    baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
     robotize: {grid_resolution: 64, sap_iterations: 20}
     prior: {sampler: ddim, steps: 32}
     embed_opt:
