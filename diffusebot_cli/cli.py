@@ -276,23 +276,6 @@ def embed_opt_command(
                    f"{h['mean_score'][-1]:.4f}, best {max(h['max_score']):.4f}")
 
 
-def _condition(task: str, embedding: str | None, dim_of_model: int):
-    """The co-design condition: ``null``, an embedding file, or the task's shipped embedding."""
-    import numpy as np
-
-    from diffusebot_cli.prior.generate import load_embedding_file, task_embedding_path
-
-    if embedding == "null":
-        return np.zeros(dim_of_model, np.float32), []
-    path = Path(embedding) if embedding else task_embedding_path(task)
-    if embedding is None and not path.exists():
-        raise DiffusebotError(
-            f"no shipped embedding for task '{task}' ({path}); run 'diffusebot embed-opt --task {task}' and pass "
-            "--embedding FILE, or --embedding null for the null condition"
-        )
-    return load_embedding_file(path, dim_of_model), [path]
-
-
 @app.command("codesign")
 def codesign_command(
     task: Annotated[str, typer.Option("--task", help="task to co-design a robot for")],
@@ -313,19 +296,11 @@ def codesign_command(
     sets: SetOpt = None,
 ) -> None:
     """Diffusion as co-design (Algorithm 2): sample a robot with simulator gradients in the loop."""
-    from diffusebot_cli.design.codesign import codesign_for_task, save_evolution_strip
-    from diffusebot_cli.prior.text import embed_prompts
-    from diffusebot_cli.prior.weights import load_prior
+    from diffusebot_cli.design.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
 
     overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     loaded = load_task_recipe(task, recipe, profile, overrides)
-    model, _ = load_prior(loaded.prior.weights or None)
-    cond, parents = _condition(loaded.task, embedding, model.config.cond_dim)
-    extra = []
-    if feedback is not None:
-        if not feedback.strip():
-            raise DiffusebotError("--feedback is empty: give some text, e.g. \"a unicorn\"")
-        extra = [(embed_prompts([feedback.strip()])[0], feedback_scale)]
+    cond, extra, parents = codesign_conditions(loaded, embedding, feedback, feedback_scale)
     best, outcomes = codesign_for_task(loaded, output, cond=cond, extra=extra, n=n, seed=OPTIONS["seed"],
                                        post_hoc=post_hoc, workers=workers, ray_address=_ray_address(ray_address, ray),
                                        parents=parents)

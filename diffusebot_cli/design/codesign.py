@@ -287,6 +287,37 @@ class CodesignWorker:
         return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations)
 
 
+def codesign_conditions(
+    recipe: Recipe, embedding: str | None, feedback: str | None = None, feedback_scale: float = 1.0
+) -> tuple[np.ndarray, list[tuple[np.ndarray, float]], list]:
+    """The condition c, the extra (text, scale) conditions and the parent files of a co-design run.
+
+    ``embedding`` is ``"null"`` (the null condition), a ``.h5``/``.npy`` file, or None for the
+    task's shipped embedding. ``feedback`` is composed as a second condition (human feedback).
+    """
+    from pathlib import Path
+
+    from diffusebot_cli.prior.generate import load_embedding_file, task_embedding_path
+    from diffusebot_cli.prior.text import embed_prompts
+    from diffusebot_cli.prior.weights import load_prior
+
+    dim = load_prior(recipe.prior.weights or None)[0].config.cond_dim
+    extra: list[tuple[np.ndarray, float]] = []
+    if feedback is not None:
+        if not feedback.strip():
+            raise DiffusebotError('--feedback is empty: give some text, e.g. "a unicorn"')
+        extra = [(embed_prompts([feedback.strip()])[0], float(feedback_scale))]
+    if embedding == "null":
+        return np.zeros(dim, np.float32), extra, []
+    path = Path(embedding) if embedding else task_embedding_path(recipe.task)
+    if embedding is None and not path.exists():
+        raise DiffusebotError(
+            f"no shipped embedding for task '{recipe.task}' ({path}); run 'diffusebot embed-opt --task {recipe.task}' "
+            "and pass --embedding FILE, or --embedding null for the null condition"
+        )
+    return load_embedding_file(path, dim), extra, [path]
+
+
 def codesign_for_task(
     recipe: Recipe,
     out,
