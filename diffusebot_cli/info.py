@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
+import json
 import os
 import platform
 from pathlib import Path
@@ -116,7 +117,7 @@ def inspect_mesh(path: Path) -> dict[str, Any]:
         raise ArtifactError(f"{path}: mesh has no triangles")
     manifold = bool(mesh.is_watertight and mesh.is_winding_consistent)
     lo, hi = mesh.bounds
-    return {
+    report: dict[str, Any] = {
         "file": str(path),
         "kind": f"mesh ({path.suffix.lstrip('.').upper()})",
         "triangles": len(mesh.faces),
@@ -125,8 +126,33 @@ def inspect_mesh(path: Path) -> dict[str, Any]:
         "manifold": manifold,
         "volume": round(float(mesh.volume), 4) if mesh.is_watertight else "undefined (not watertight)",
         "bounding box (mm)": f"{np.round(hi - lo, 3).tolist()}",
-        "verdict": "valid, printable" if manifold else "valid, NOT watertight/manifold",
     }
+    report.update(_export_record(path))
+    report["verdict"] = "valid, printable" if manifold else "valid, NOT watertight/manifold"
+    return report
+
+
+def _export_record(path: Path) -> dict[str, Any]:
+    """What a ``diffusebot export`` manifest (``*.export.json`` in the same folder) says about a mesh."""
+    from diffusebot_cli.export.api import MANIFEST_SUFFIX
+
+    for manifest in sorted(path.parent.glob(f"*{MANIFEST_SUFFIX}")):
+        try:
+            entry = json.loads(manifest.read_text())
+            record = entry["files"][path.name]
+            break
+        except (OSError, json.JSONDecodeError, KeyError, TypeError):
+            continue
+    else:
+        return {}
+    out: dict[str, Any] = {"exported from": f"{entry.get('source', '?')} ({record.get('role', 'part')})"}
+    lattice = record.get("lattice")
+    if lattice:
+        out["relative density"] = lattice["relative_density"]
+        out["lattice"] = (
+            f"Voronoi, spacing {lattice['spacing_mm']} mm, beams {lattice['beam_mm']} mm, shell {lattice['shell_mm']} mm"
+        )
+    return out
 
 
 def inspect_file(path: str | os.PathLike) -> dict[str, Any]:
