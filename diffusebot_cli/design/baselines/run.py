@@ -216,6 +216,11 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
         if control_opt is not None:
             control_opt.zero_grad(set_to_none=True)
         outcome.loss.backward()
+        params = [p for group in design_opt.param_groups for p in group["params"]]
+        if controller is not None:
+            params += list(controller.parameters())
+        if not all(p.grad is None or torch.isfinite(p.grad).all() for p in params):
+            break  # a NaN/Inf simulator gradient would poison Adam's moments: keep the best so far
         design_opt.step()
         if control_opt is not None:
             control_opt.step()

@@ -78,6 +78,18 @@ def test_failed_rollout_stops_the_initialisation(recipe):
     assert "loss" not in res.history  # a failed step has no loss, and artifacts hold no NaN
 
 
+def test_non_finite_gradient_stops_without_poisoning(recipe):
+    class NanGrad(StandIn):
+        def __call__(self, robot, mat, controller, grad):
+            out = super().__call__(robot, mat, controller, grad)
+            return Outcome(out.score, out.loss * torch.tensor(float("nan")) if grad else out.loss)
+
+    sim = NanGrad()
+    res = run_baseline("particle", recipe, seed=0, inits=1, simulator=sim)
+    assert sim.calls == 1 and np.isfinite(res.score)
+    assert np.allclose(res.controller.arrays()["amplitude"], recipe.setup.controller.amplitude)
+
+
 def test_bad_method_and_inits(recipe):
     with pytest.raises(DiffusebotError, match="--method"):
         run_baseline("mesh", recipe, seed=0, simulator=StandIn())
