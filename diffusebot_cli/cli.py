@@ -385,14 +385,15 @@ def export_command(
     ply: Annotated[Path | None, typer.Option("--ply", help="write the printable mesh as binary PLY (mm)")] = None,
     size_mm: Annotated[float, typer.Option("--size-mm", help="length of the part's longest side, mm")] = 80.0,
     assembly: Annotated[bool, typer.Option("--assembly", help="gripping: also the mirrored finger and the base")] = False,
-    actuators: Annotated[Path | None, typer.Option("--actuators", help="folder for one mesh per actuator region + regions.ply/json")] = None,
+    actuators: Annotated[Path | None, typer.Option("--actuators", help="folder: region meshes, regions.ply/json")] = None,
     controller: Annotated[Path | None, typer.Option("--controller", help="per-frame actuation table, .csv or .json")] = None,
     rollout: Annotated[Path | None, typer.Option("--rollout", help="take the controller's actuation from this rollout")] = None,
     lattice: Annotated[bool, typer.Option("--lattice", help="infill the mesh with a Voronoi foam inside a solid shell")] = False,
     spacing_mm: Annotated[float, typer.Option("--spacing-mm", help="lattice seed spacing, mm (paper: 2.5)")] = 2.5,
     beam_mm: Annotated[float, typer.Option("--beam-mm", help="lattice beam diameter, mm (paper: 0.4)")] = 0.4,
     shell_mm: Annotated[float, typer.Option("--shell-mm", help="solid outer wall of the lattice, mm")] = 1.0,
-    from_particles: Annotated[bool, typer.Option("--from-particles", help="mesh the solid particles, not the stored mesh")] = False,
+    from_particles: Annotated[bool, typer.Option("--from-particles", help="mesh the particles, not the stored mesh")] = False,
+    png: Annotated[Path | None, typer.Option("--png", help="cut-away picture of the printed part (shows a lattice)")] = None,
 ) -> None:
     """Write fabrication files: a watertight mesh in mm, actuator regions, the controller, a lattice infill."""
     from diffusebot_cli.export.api import ExportOptions, export_design
@@ -400,7 +401,7 @@ def export_command(
     opts = ExportOptions(
         meshes=[p for p in (stl, obj, ply) if p is not None], size_mm=size_mm, assembly=assembly,
         actuators=actuators, controller=controller, rollout=rollout, lattice=lattice, spacing_mm=spacing_mm,
-        beam_mm=beam_mm, shell_mm=shell_mm, from_particles=from_particles, seed=OPTIONS["seed"],
+        beam_mm=beam_mm, shell_mm=shell_mm, from_particles=from_particles, png=png, seed=OPTIONS["seed"],
     )
     for path, what in export_design(design, opts):
         console.status(f"wrote {path}: {what}")

@@ -42,6 +42,7 @@ class ExportOptions:
     beam_mm: float = 0.4
     shell_mm: float = 1.0
     from_particles: bool = False
+    png: Path | None = None  # cut-away picture of the printed part
     seed: int = 0
 
 
@@ -74,10 +75,12 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
             raise DiffusebotError(f"{mesh_out}: unknown mesh format '{mesh_out.suffix}' (expected .stl, .obj or .ply)")
     if opts.controller is not None and opts.controller.suffix.lower() not in (".csv", ".json"):
         raise DiffusebotError(f"{opts.controller}: --controller must end in .csv or .json")
-    if not (opts.meshes or opts.actuators or opts.controller):
-        raise DiffusebotError("export: nothing to write; give --stl/--obj/--ply OUT, --actuators DIR or --controller FILE")
+    if not (opts.meshes or opts.actuators or opts.controller or opts.png):
+        raise DiffusebotError("export: nothing to write; give --stl/--obj/--ply OUT, --actuators DIR, --controller FILE or --png")
     if (opts.assembly or opts.lattice) and not opts.meshes:
         raise DiffusebotError("export: --assembly and --lattice shape the mesh output; give --stl/--obj/--ply OUT too")
+    if opts.png is not None and opts.png.suffix.lower() != ".png":
+        raise DiffusebotError(f"{opts.png}: --png must end in .png")
     solid = load_solid(design)
     console.status(f"meshing {design}")
     surface = surface_of(solid, from_particles=opts.from_particles)
@@ -117,6 +120,10 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
         if opts.lattice:
             what += f", lattice relative density {manifest['lattice']['relative_density']:.3f}"
         pending.append((mesh_out, what, partial(write_mesh, mesh=printed)))
+    if opts.png is not None:
+        from diffusebot_cli.export.render import cutaway_png
+
+        pending.append((opts.png, "cut-away picture of the printed part", partial(cutaway_png, printed)))
     if opts.assembly:
         from diffusebot_cli.export.assembly import gripper_assembly
 

@@ -114,9 +114,12 @@ def _drop_debris(mesh: trimesh.Trimesh, tiny: float) -> trimesh.Trimesh:
     shells = mesh.split(only_watertight=False)
     if len(shells) == 1:
         return mesh
-    main = max(shells, key=lambda shell: shell.volume)
-    cavities = [shell for shell in shells if shell.volume < -tiny]
-    return trimesh.util.concatenate([main, *cavities])
+    # signed volume by the divergence theorem (trimesh's own divides by it for the centre of mass)
+    volume = [float(np.einsum("ij,ij->i", s.triangles[:, 0], np.cross(s.triangles[:, 1], s.triangles[:, 2])).sum() / 6)
+              for s in shells]
+    main = int(np.argmax(volume))
+    cavities = [shell for shell, v in zip(shells, volume) if v < -tiny]
+    return trimesh.util.concatenate([shells[main], *cavities])
 
 
 def _voronoi_edges(
