@@ -14,7 +14,6 @@ import math
 
 import torch
 
-
 # The 8 corners of a grid cell, as offsets from its lowest node.
 _OFFSETS = torch.tensor([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 

@@ -97,7 +97,8 @@ def largest_component(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     parts = mesh.split(only_watertight=False)
     if len(parts) <= 1:
         return mesh
-    return max(parts, key=lambda m: abs(m.volume))
+    with np.errstate(invalid="ignore", divide="ignore"):  # a zero-volume speck's centre of mass is 0/0
+        return max(parts, key=lambda m: abs(m.volume))
 
 
 def shape_as_points(
