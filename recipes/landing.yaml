@@ -16,7 +16,7 @@ profiles:
     # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
     sim: {frames: 100, substeps: 17}
     baseline: {inits: 20}  # Table 2: best of 20 random initialisations
-    robotize: {grid_resolution: 128}
+    robotize: {grid_resolution: 128, sap_iterations: 20, dpsr_sigma: 4.0}
     prior: {sampler: ddim, steps: 64}
     embed_opt:
       buffer_size: 600
