@@ -72,6 +72,7 @@ class CodesignResult:
     x0: np.ndarray  # (P, 3) the final sample
     history: list[CodesignStep] = field(default_factory=list)
     simulations: int = 0  # differentiable simulations run (the budget post-hoc is matched to)
+    skipped: list[str] = field(default_factory=list)  # co-design steps whose x0_hat could not be robotized
 
 
 def check_codesign(cfg: CodesignConfig) -> None:
@@ -165,6 +166,7 @@ def run_codesign(
     scales = ([recipe.prior.guidance_scale] if cond is not None else []) + [s for _, s in extra]
     denoise = GuidedDenoiser(model, conds, scales)
     history: list[CodesignStep] = []
+    skipped: list[str] = []
 
     def design_steps(t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
         """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
@@ -178,7 +180,12 @@ def run_codesign(
                 eps = denoise(x_t, tt)
             # Eq. 4: the predicted clean sample the robot is made from
             x0_hat = (x_t - math.sqrt(1 - abar) * eps) / math.sqrt(abar)
-            loss, score, g0 = stepper.loss_and_grad(x0_hat[0, :, :3])
+            try:
+                loss, score, g0 = stepper.loss_and_grad(x0_hat[0, :, :3])
+            except DiffusebotError as exc:
+                # an under-developed x0_hat that encloses no volume gives no design gradient at this t
+                skipped.append(f"t={t}: {exc}")
+                break
             if k == 0:
                 history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
             grad_xt = torch.zeros_like(x_t)
@@ -209,7 +216,8 @@ def run_codesign(
         for t in times:
             x = design_steps(0, x, step_t=t)
         x0 = x[..., :3]
-    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations)
+    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations,
+                          skipped=skipped)
 
 
 # --- the task-level run: best of n co-designed samples, controller fine-tuning, the design file ----
@@ -227,6 +235,7 @@ class CodesignOutcome:
     simulations: int
     failed: bool = False
     message: str = ""
+    skipped: int = 0  # co-design steps skipped because x0_hat enclosed no volume
 
 
 def finetune_controller(objective, robot: Robot, steps: int, lr: float) -> float:
@@ -284,7 +293,8 @@ class CodesignWorker:
         except DiffusebotError as exc:
             return CodesignOutcome(seed, self.worst_score, None, {}, [], 0, failed=True, message=str(exc))
         state = {} if objective.controller is None else objective.controller.arrays()
-        return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations)
+        return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations,
+                               skipped=len(result.skipped))
 
 
 def codesign_conditions(
@@ -368,7 +378,8 @@ def codesign_for_task(
     all_scores = np.array([getattr(o, "score", math.nan) for o in outcomes], np.float64)
     write_design(out, best.robot, controller, best.score, recipe, method="diffusebot-codesign" if not post_hoc
                  else "diffusebot-posthoc", seed=best.seed, history=history, parents=parents,
-                 attrs={"sample_scores": all_scores, "sample_seeds": np.array(seeds), "simulations": best.simulations})
+                 attrs={"sample_scores": all_scores, "sample_seeds": np.array(seeds), "simulations": best.simulations,
+                        "skipped_steps": best.skipped})
     return best, list(outcomes)
 
 
