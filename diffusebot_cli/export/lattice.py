@@ -93,6 +93,15 @@ def _depth_grid(solid: trimesh.Trimesh, cell: float) -> tuple[np.ndarray, np.nda
     return ndimage.distance_transform_edt(mask) * cell, origin
 
 
+def _sample(depth: np.ndarray, origin: np.ndarray, cell: float, points: np.ndarray) -> np.ndarray:
+    """Depth at the nearest grid point of each point; -inf outside the grid."""
+    index = np.rint((points - origin) / cell).astype(np.int64)
+    valid = np.all((index >= 0) & (index < depth.shape), axis=1)
+    out = np.full(len(points), -np.inf)
+    out[valid] = depth[tuple(index[valid].T)]
+    return out
+
+
 def _core(depth: np.ndarray, origin: np.ndarray, cell: float, shell: float) -> trimesh.Trimesh | None:
     # An inside grid point's EDT value overestimates its distance to the surface by about half a cell.
     level = shell + cell / 2
@@ -197,13 +206,14 @@ def voronoi_lattice(
             )
         bar.advance()
         vertices, edges, n_seeds = _voronoi_edges(core, spacing_mm, np.random.default_rng(seed))
-        # Keep edges with an end inside the core or within a spacing of it; the rest are clipped away anyway.
-        index = np.rint((vertices - origin) / cell).astype(np.int64)
-        valid = np.all((index >= 0) & (index < depth.shape), axis=1)
-        vertex_depth = np.full(len(vertices), -np.inf)
-        vertex_depth[valid] = depth[tuple(index[valid].T)]
-        near = np.maximum(vertex_depth[edges[:, 0]], vertex_depth[edges[:, 1]]) > shell_mm - spacing_mm
-        edges = edges[near & valid[edges[:, 0]] & valid[edges[:, 1]]]
+        # Keep the edges that reach into the core; the rest would be clipped away. Depth is
+        # 1-Lipschitz, so an edge (under about spacing/2 long) whose ends and midpoint are all
+        # more than spacing/2 outside the core cannot reach it.
+        ends = vertices[edges]  # (E, 2, 3)
+        samples = np.concatenate([ends, ends.mean(axis=1, keepdims=True)], axis=1)
+        reach = _sample(depth, origin, cell, samples.reshape(-1, 3)).reshape(-1, 3).max(axis=1)
+        length = np.linalg.norm(ends[:, 0] - ends[:, 1], axis=1)
+        edges = edges[(reach > shell_mm - np.maximum(spacing_mm / 2, length / 2)) & (length < 3 * spacing_mm)]
         bar.advance()
         foam = _beams(vertices, edges, beam_mm, bar)
         # The beams' union stays lazy: manifold3d flushes it while subtracting it from the core.
