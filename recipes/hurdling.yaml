@@ -19,7 +19,7 @@ setup:
 profiles:
   paper:
     # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
-    sim: {frames: 100, substeps: 17}
+    sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.005, particles_per_cell: 2}  # ~8x the quick particles
     baseline: {inits: 20}  # Table 2: best of 20 random initialisations
     robotize: {grid_resolution: 128, sap_iterations: 20, dpsr_sigma: 4.0}
     prior: {sampler: ddim, steps: 64}
@@ -41,7 +41,7 @@ profiles:
       renorm_scale: 10.0
   quick:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
-    sim: {frames: 100, substeps: 17}
+    sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
     robotize: {grid_resolution: 64, sap_iterations: 20}
     prior: {sampler: ddim, steps: 32}

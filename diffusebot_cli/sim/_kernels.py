@@ -76,6 +76,7 @@ class Kernels:
         self.friction = ti.field(float, shape=())
         self.strength = ti.field(float, shape=())
         self.ground_j = ti.field(ti.i32, shape=())
+        self.m_eps = ti.field(float, shape=())
 
     # ---------------------------------------------------------------- host <-> fields
     @ti.kernel
@@ -217,7 +218,9 @@ class Kernels:
             gj = self.ground_j[None]
             m = self.grid_m[s, I]
             out = ti.Vector.zero(float, 3)
-            if m > 0:
+            # nodes at the far edge of a stencil get masses near float underflow: their velocity is
+            # meaningless and d(v/m)/dm = -v/m^2 overflows to inf (NaN gradients in float32)
+            if m > self.m_eps[None]:
                 i = I // (dims[1] * dims[2])
                 j = (I // dims[2]) % dims[1]
                 k = I % dims[2]
@@ -255,6 +258,9 @@ class Kernels:
 
     @ti.kernel
     def g2p(self, s: ti.i32, n: ti.i32):
+        # serial: the gather's adjoint is a scatter into the grid gradients, where float CAS loops
+        # cost more than the lost parallelism (g2p.grad 43 -> ms per frame here)
+        ti.loop_config(serialize=True)
         for p in range(n):
             dims = self.dims[None]
             dt = self.dt[None]

@@ -75,10 +75,11 @@ def init_taichi(arch: str = "auto", dtype: str = "f32") -> dict:
     cache.mkdir(parents=True, exist_ok=True)
     kwargs = dict(
         default_fp=ti.f32 if dtype == "f32" else ti.f64,
-        log_level=ti.ERROR,  # reverse-mode compiles print hundreds of harmless "Loading variable" warnings
         offline_cache=True,
         offline_cache_file_path=str(cache),
     )
+    if "TI_LOG_LEVEL" not in os.environ:  # Taichi warns when an argument overrides the variable
+        kwargs["log_level"] = ti.ERROR  # reverse-mode compiles print hundreds of harmless warnings
     if arch == "cpu":
         ti_arch = ti.cpu
     elif arch == "cuda":
@@ -258,7 +259,7 @@ def _solver_for(n: int, n_cells: int, substeps: int) -> _Solver:
     fits = [s for s in _SOLVERS.values() if s.substeps == substeps and s.n_cap >= n and s.g_cap >= n_cells]
     if fits:
         return min(fits, key=lambda s: (s.n_cap, s.g_cap))
-    key = (_bucket(n, 1 << 13), _bucket(n_cells, 1 << 16), substeps)
+    key = (_bucket(n, 1 << 15), _bucket(n_cells, 1 << 17), substeps)
     _SOLVERS[key] = _Solver(*key)
     return _SOLVERS[key]
 
@@ -301,6 +302,7 @@ class Simulation:
         k.dx[None], k.dt[None], k.p_vol[None] = sc.dx, sc.dt, sc.spacing**3
         k.friction[None], k.strength[None] = sc.friction, sc.actuation_strength
         k.ground_j[None] = int(round((sc.ground_y - sc.lower[1]) / sc.dx))
+        k.m_eps[None] = 1e-6 * float(p.mass.min())
         k.n_box[None] = len(sc.colliders)
         for b, box in enumerate(sc.colliders):
             k.box_c[b] = np.asarray(box.center, dtype=f)

@@ -1,0 +1,233 @@
+"""Simulator benchmark: throughput, backward/forward ratio, peak memory; Genesis side by side.
+
+Every measurement runs in its own process (peak RSS is per process; Taichi picks its float type
+once per process). Nothing here is a test: it prints one JSON line per measurement and a Markdown
+table for docs/BENCHMARKS.md.
+
+    python benchmarks/sim.py --json /tmp/sim_bench.jsonl                     # tasks x profiles
+    python benchmarks/sim.py --only peer --genesis-python /tmp/gs/bin/python   # + the Genesis scene
+    python benchmarks/sim.py --only cold                                       # cold compile
+
+Task rows: the quadruped primitive robotized for each task, the prescribed controller, the full
+horizon (recipe frames x substeps). "fwd" is a rollout without gradients; "fwd+bwd" records the
+autograd graph and backpropagates the task loss to the robot's particle positions and the
+controller parameters. Peer rows: the scene of /work/shared/peers/genesis_mpm.py (an elastic
+cube on a ground plane in a 0.4 x 0.2 x 0.2 box, grid density 64, substep 5e-4/17, 100 x 17
+substeps, loss = x of the centre of mass, gradient to the initial velocity) built identically in
+our solver on the task-sized grid and on a dense unit-cube grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PEER = Path("/work/shared/peers/genesis_mpm.py")
+TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
+
+
+def peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+# ------------------------------------------------------------------------------------ workers
+
+
+def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict:
+    import torch
+
+    torch.set_num_threads(1)
+    from diffusebot_cli.recipes import load_recipe
+    from diffusebot_cli.robotize.primitives import primitive_mesh
+    from diffusebot_cli.robotize.robot import robot_from_mesh
+    from diffusebot_cli.sim.tasks import RobotSpec, get_task
+
+    recipe = load_recipe(task, profile=profile)
+    robot = robot_from_mesh(primitive_mesh("quadruped", recipe.setup.workspace), recipe)
+    spec = RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness)
+    t = get_task(task)
+    ep = t.build(spec, recipe, arch="cpu", frames=frames)
+    n_frames = ep.frames
+    sub = n_frames * ep.sim.scene.substeps
+    tc = time.perf_counter()
+    with torch.no_grad():
+        ep.run(frames=1)  # compile / load the forward kernels
+    out = dict(kind="task", task=task, profile=profile, particles=ep.sim.n, robot_particles=ep.n_robot,
+               grid=list(ep.sim.scene.dims), cells=ep.sim.scene.n_cells, frames=n_frames, substeps=sub,
+               dx=recipe.sim.dx, dt=recipe.sim.dt, warmup_fwd_s=round(time.perf_counter() - tc, 2))
+    t0 = time.perf_counter()
+    with torch.no_grad():
+        traj = ep.run()
+    fwd = time.perf_counter() - t0
+    out.update(fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd, metric=t.metric(traj, ep),
+               failed=traj.failed, peak_rss_fwd_mb=round(peak_rss_mb(), 1))
+    if grad:
+        x0 = torch.from_numpy(ep.sim.initial_state()[:, 0:3]).requires_grad_(True)
+        params = list(ep.controller.parameters()) if ep.controller is not None else []
+
+        def fwd_bwd():
+            traj = ep.run(x0=x0)
+            loss = t.loss(traj, ep)
+            tb = time.perf_counter()
+            loss.backward()
+            return time.perf_counter() - tb
+
+        tw = time.perf_counter()
+        warm = ep.run(x0=x0, frames=1)
+        warm.positions()[-1].sum().backward()  # compile / load the reverse kernels
+        out["warmup_bwd_s"] = round(time.perf_counter() - tw, 2)
+        x0.grad = None
+        t1 = time.perf_counter()
+        bwd = fwd_bwd()
+        total = time.perf_counter() - t1
+        g = x0.grad.abs().sum().item() + sum(float(p.grad.abs().sum()) for p in params if p.grad is not None)
+        out.update(fwdbwd_s=round(total, 3), bwd_s=round(bwd, 3), fwd_graph_s=round(total - bwd, 3),
+                   bwd_over_fwd=round(bwd / fwd, 2), fwdbwd_pss=ep.sim.n * sub / total,
+                   grad_abs_sum=g, peak_rss_fwdbwd_mb=round(peak_rss_mb(), 1))
+    return out
+
+
+def worker_cube(layout: str, grad: bool, steps: int) -> dict:
+    """Genesis's peer scene in our solver: ``layout`` 'task' (0.4 x 0.2 x 0.2 box) or 'dense' (unit cube)."""
+    import numpy as np
+    import torch
+
+    torch.set_num_threads(1)
+    from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, rollout
+
+    dx, psize, side, plane = 1 / 64, 0.0078, 0.1, 0.05
+    dt = 5e-4 / 17
+    # Genesis is z-up; ours is y-up: its (x, y, z) is our (x, z, y)
+    lo = np.array([0.1, plane + 0.005, 0.05])
+    k = int(round(side / psize))  # Genesis's regular sampler: 13 per axis, 2,197 particles
+    g = (np.arange(k) + 0.5) * (side / k)
+    x = lo + np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
+    upper = (0.4, 0.2, 0.2) if layout == "task" else (1.0, 1.0, 1.0)
+    scene = Scene.around((0.0, 0.0, 0.0), upper, dx, ground_y=plane, dt=dt, substeps=17, friction=0.5,
+                         actuation_strength=0.0, spacing=psize)
+    sim = Simulation(scene, Particles.solid(x, psize, 3e5, 0.2, 1000.0), arch="cpu")
+    v = torch.tensor([0.3, -0.3, 0.0], dtype=sim.torch_dtype)
+
+    def run(n, with_grad):
+        vv = v.clone().requires_grad_(with_grad)
+        ctx = torch.enable_grad() if with_grad else torch.no_grad()
+        with ctx:
+            traj = rollout(sim, None, n, v0=vv.expand(sim.n, 3))
+            com_x = traj.positions()[-1][:, 0].mean()
+        return vv, com_x, traj
+
+    tw = time.perf_counter()
+    run(2, grad)[1].backward() if grad else run(2, False)
+    out = dict(kind="cube", layout=layout, particles=sim.n, grid=list(scene.dims), cells=scene.n_cells,
+               dt_sub=dt, substeps=steps * 17, warmup_s=round(time.perf_counter() - tw, 2),
+               threads=os.environ.get("TI_NUM_THREADS", "taichi default (all cores)"))
+    t0 = time.perf_counter()
+    _, com_x, traj = run(steps, False)
+    fwd = time.perf_counter() - t0
+    out.update(fwd_s=round(fwd, 3), fwd_pss=sim.n * steps * 17 / fwd, com_x_final=float(com_x), failed=traj.failed,
+               peak_rss_mb=round(peak_rss_mb(), 1))
+    if grad:
+        t1 = time.perf_counter()
+        vv, com_x, _ = run(steps, True)
+        tf = time.perf_counter() - t1
+        tb = time.perf_counter()
+        com_x.backward()
+        bwd = time.perf_counter() - tb
+        out.update(fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3), fwdbwd_s=round(tf + bwd, 3),
+                   fwdbwd_pss=sim.n * steps * 17 / (tf + bwd), grad_v=[float(g) for g in vv.grad],
+                   peak_rss_fwdbwd_mb=round(peak_rss_mb(), 1))
+    return out
+
+
+# ------------------------------------------------------------------------------------ driver
+
+
+def spawn(args: list[str], env: dict | None = None, timeout: float = 3600) -> dict:
+    e = dict(os.environ, PYTHONPATH=str(ROOT), **(env or {}))
+    proc = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True, env=e, timeout=timeout, cwd=ROOT)
+    if proc.returncode != 0:
+        return {"error": proc.stderr[-1500:], "args": args}
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def genesis(python: str, grad: bool, threads: int) -> dict:
+    cmd = [python, str(PEER), "--grid", "64", "--psize", "0.0078", "--material", "muscle", "--model", "neohooken"]
+    if grad:
+        cmd.append("--grad")
+    env = dict(os.environ, XDG_CACHE_HOME="/tmp/gs/cache", QD_NUM_THREADS=str(threads))
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=3600)
+    if proc.returncode != 0:
+        return {"kind": "genesis", "error": proc.stderr[-1500:]}
+    res = json.loads([ln for ln in proc.stdout.splitlines() if ln.startswith("{")][-1])
+    res["kind"] = "genesis"
+    return res
+
+
+def machine() -> dict:
+    cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
+                if ln.startswith("model name")), platform.processor())
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--worker", nargs="*", help=argparse.SUPPRESS)
+    p.add_argument("--json", type=Path, default=None, help="append result lines here")
+    p.add_argument("--only", choices=["tasks", "peer", "horizon", "cold"], nargs="*", default=["tasks", "peer", "horizon"])
+    p.add_argument("--tasks", default=",".join(TASKS))
+    p.add_argument("--profiles", default="quick,paper")
+    p.add_argument("--genesis-python", default="/tmp/gs/bin/python")
+    a = p.parse_args()
+    if a.worker is not None:
+        kind, *rest = a.worker
+        if kind == "task":
+            task, profile, frames, grad = rest
+            res = worker_task(task, profile, None if frames == "-" else int(frames), grad == "1")
+        else:
+            layout, grad, steps = rest
+            res = worker_cube(layout, grad == "1", int(steps))
+        print(json.dumps(res))
+        return
+    results = [dict(kind="machine", **machine())]
+
+    def emit(r):
+        results.append(r)
+        print(json.dumps(r), flush=True)
+        if a.json:
+            with open(a.json, "a") as fh:
+                fh.write(json.dumps(r) + "\n")
+
+    if "cold" in (a.only or []):
+        with tempfile.TemporaryDirectory() as cache:
+            r = spawn(["--worker", "task", "crawling", "quick", "-", "1"], env={"TI_OFFLINE_CACHE_FILE_PATH": cache})
+            emit({"kind": "cold", **r})
+        r = spawn(["--worker", "task", "crawling", "quick", "-", "1"])
+        emit({"kind": "warm", **r})
+    if "tasks" in a.only:
+        for profile in a.profiles.split(","):
+            for task in a.tasks.split(","):
+                emit(spawn(["--worker", "task", task, profile, "-", "1"]))
+    if "horizon" in a.only:
+        for frames in (10, 100):
+            emit({"kind": "horizon", **spawn(["--worker", "task", "crawling", "quick", str(frames), "1"])})
+    if "peer" in a.only:
+        for layout in ("task", "dense"):
+            emit(spawn(["--worker", "cube", layout, "1", "100"]))
+        if Path(a.genesis_python).exists():
+            emit(genesis(a.genesis_python, grad=False, threads=os.cpu_count() or 1))
+            emit(genesis(a.genesis_python, grad=True, threads=os.cpu_count() or 1))
+        else:
+            emit({"kind": "genesis", "error": f"{a.genesis_python} not found: install Genesis as {PEER} says"})
+
+
+if __name__ == "__main__":
+    main()
