@@ -116,3 +116,20 @@ def test_clouds_that_cannot_be_robots_are_refused(tmp_path, points, message):
         robotize_to_files(load_recipe("crawling"), tmp_path / "r.h5", source=tmp_path / "bad.ply")
     assert "bad.ply" in str(err.value) and "\n" not in str(err.value)
     assert not (tmp_path / "r.h5").exists()
+
+
+@pytest.mark.slow
+def test_robot_from_a_noisy_quadruped_cloud_crawls():
+    """Issue 4's done-when: a robotized noisy quadruped runs in the crawling simulation and moves."""
+    import torch
+
+    from diffusebot_cli.sim.tasks import RobotSpec, get_task
+
+    recipe = load_recipe("crawling")
+    robot = robotize_points(noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=1), recipe)
+    task = get_task("crawling")
+    episode = task.build(RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness), recipe, arch="cpu")
+    with torch.no_grad():
+        traj = episode.run()
+    assert not traj.failed
+    assert task.metric(traj, episode) > 0.005  # at least 6% of its 0.08 body length along x
