@@ -61,3 +61,18 @@ def test_same_seed_same_lattice(cube):
     a = voronoi_lattice(cube, 5.0, 0.6, 1.0, seed=3)
     b = voronoi_lattice(cube, 5.0, 0.6, 1.0, seed=3)
     assert a.relative_density == b.relative_density and np.array_equal(a.mesh.vertices, b.mesh.vertices)
+
+
+def test_cutaway_render_shows_the_cut_and_the_foam(lattices, tmp_path):
+    from PIL import Image
+
+    from diffusebot_cli.export.render import cutaway_png
+
+    path = cutaway_png(lattices[4.5].mesh, tmp_path / "cut.png", size=(240, 180))
+    rgb = np.asarray(Image.open(path).convert("RGB")).astype(int)
+    red = (rgb[..., 0] > 120) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
+    skin = (rgb[..., 2] > rgb[..., 0] + 10) & (rgb.sum(-1) < 700)
+    assert red.sum() > 500  # the cut shell and beams
+    rows, cols = np.nonzero(red)
+    inner = skin[rows.min() + 15: rows.max() - 15, cols.min() + 15: cols.max() - 15]
+    assert inner.sum() > 100  # foam cells seen through the cut, inside the red frame
