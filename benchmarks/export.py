@@ -33,10 +33,10 @@ def _export_rows(folder: Path) -> list[str]:
             ("mesh + regions + controller", ExportOptions(meshes=[folder / "b.stl"], actuators=folder / "r",
                                                           controller=folder / "c.csv")),
         ):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.process_time()
             export_design(src, opts)
             rows.append(f"| {task} {primitive} ({len(robot.positions)} particles), 80 mm | {label} | "
-                        f"{time.perf_counter() - start:.2f} s |")
+                        f"{time.perf_counter() - start:.2f} s | {time.process_time() - cpu:.2f} s |")
     return rows
 
 
@@ -44,11 +44,11 @@ def _lattice_rows(sizes: list[float]) -> list[str]:
     rows = []
     for size in sizes:
         sphere = trimesh.creation.icosphere(subdivisions=4, radius=size / 2)
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         lat = voronoi_lattice(sphere, 2.5, 0.4, 1.0)
         rows.append(f"| sphere {size:g} mm | lattice 2.5 / 0.4 / 1.0 mm: {lat.beams} beams, "
                     f"{len(lat.mesh.faces)} triangles, relative density {lat.relative_density:.3f} | "
-                    f"{time.perf_counter() - start:.1f} s |")
+                    f"{time.perf_counter() - start:.1f} s | {time.process_time() - cpu:.1f} s |")
     return rows
 
 
@@ -57,7 +57,7 @@ def main() -> None:
     parser.add_argument("--lattice-sizes", default="20,30,40", help="sphere diameters in mm, comma-separated")
     args = parser.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}\n")
-    print("| input | what | wall time |\n|---|---|---|")
+    print("| input | what | wall time | CPU time (all threads) |\n|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for row in _export_rows(Path(tmp)):
             print(row, flush=True)
