@@ -124,3 +124,17 @@ def test_cli_open_mesh_exits_2_and_writes_nothing(tmp_path):
     assert "open.stl" in res.stderr and "watertight" in res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r.h5").exists()
+
+
+def test_ray_parity_inside_test_matches_the_analytic_torus():
+    from diffusebot_cli.robotize.solidify import inside_lattice_points
+
+    mesh = trimesh.creation.torus(0.03, 0.012, major_sections=128, minor_sections=64)
+    lattice = particle_lattice(mesh.bounds[0] - 0.004, mesh.bounds[1] + 0.004, 0.001)
+    inside = inside_lattice_points(mesh, lattice, 0.001)
+    # distance to the torus core circle (radius 0.03 in the xy plane)
+    core = np.hypot(np.hypot(lattice[:, 0], lattice[:, 1]) - 0.03, lattice[:, 2])
+    truth = core < 0.012
+    wrong = inside != truth
+    assert wrong.mean() < 0.002
+    assert np.all(np.abs(core[wrong] - 0.012) < 0.0005)  # only points within facet error of the surface
