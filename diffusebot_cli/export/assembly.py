@@ -4,8 +4,8 @@ Paper appendix: the design is one finger, "the other is its mirror copy", and th
 to the upper boundary; the physical gripper added "a rigid base ... above the gripper itself".
 The placement follows the gripping scene (``diffusebot_cli/sim/tasks/gripping.py``): the finger
 ends one particle spacing h short of the cube's side, the mirror plane is the cube's centre plane
-``x = max_x(finger) + object_size_x / 2 + h``, and the base is a slab two spacings thick whose
-underside is half a spacing above the finger's top particles, spanning both fingers in x and z.
+``x = max_x(finger) + object_size_x / 2 + h``, and the base is a slab two spacings thick (the
+simulator's glued base layer) resting on the finger's top surface, spanning both fingers in x and z.
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def gripper_assembly(finger: trimesh.Trimesh, positions: np.ndarray, recipe: Rec
     mirror.apply_transform(reflect)
     x0, x1 = min(finger.bounds[0, 0], lo[0]), 2 * plane - min(finger.bounds[0, 0], lo[0])
     z0, z1 = min(finger.bounds[0, 2], lo[2] - h / 2), max(finger.bounds[1, 2], hi[2] + h / 2)
-    y0 = hi[1] + h / 2
+    y0 = float(finger.bounds[1, 1])  # on the finger's top, so the two can be glued
     extents = np.array([x1 - x0, 2 * h, z1 - z0])
     centre = np.array([(x0 + x1) / 2, y0 + h, (z0 + z1) / 2])
     base = trimesh.creation.box(extents=extents, transform=trimesh.transformations.translation_matrix(centre))

@@ -35,7 +35,7 @@ def test_gripper_export_writes_printable_files(tmp_path, run_cli):
                - trimesh.load_mesh(out / "regions" / "actuator_1.stl").volume) / mirror.volume < 0.05
     # the base spans both fingers above them (z is up)
     assert base.bounds[0, 0] <= finger.bounds[0, 0] + 1e-6 and base.bounds[1, 0] >= mirror.bounds[1, 0] - 1e-6
-    assert base.bounds[0, 2] >= finger.bounds[1, 2] - 0.5
+    assert base.bounds[0, 2] == pytest.approx(finger.bounds[1, 2], abs=1e-3)  # resting on the finger's top
     report = json.loads(run_cli("inspect", out / "finger.stl", "--json").stdout)
     assert report["watertight"] is True and report["manifold"] is True
     manifest = json.loads((out / "finger.export.json").read_text())
