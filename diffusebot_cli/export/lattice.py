@@ -7,8 +7,8 @@ Voronoi lattice structure ... with point spacing of 2.5mm, and a beam thickness 
    transform of the solid's occupancy on a grid at half the shell thickness);
 2. seeds on a jittered grid at the point spacing cover the core and one spacing beyond it, so
    cells at the core boundary are complete;
-3. the finite edges of the seeds' Voronoi diagram (scipy) near the core become beams (the convex
-   hull of two small spheres of the beam diameter);
+3. the finite edges of the seeds' Voronoi diagram (scipy) that reach the core become beams (the
+   convex hull of two octahedra with the cross-section area of a round beam of the diameter);
 4. with manifold3d: voids = core - union(beams), lattice = solid - voids, so the outer surface is
    untouched, the foam is clipped to the core and every beam end is fused into the shell.
 
