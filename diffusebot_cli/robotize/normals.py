@@ -56,6 +56,39 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarr
     return normals
 
 
+def stray_mask(points: np.ndarray, k: int, z_max: float) -> np.ndarray:
+    """Points far from the rest: the mean distance to their k nearest neighbours has a robust
+    z-score (median and MAD over the cloud) above ``z_max``. Diffusion samples carry such strays
+    far outside the shape; left in, they set the bounding box and wrap around DPSR's periodic grid.
+
+    Returns
+    -------
+    (P,) bool, True for strays (all False when ``z_max <= 0``).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    if z_max <= 0 or len(points) <= k:
+        return np.zeros(len(points), dtype=bool)
+    dist, _ = cKDTree(points).query(points, k=k + 1)
+    mean = dist[:, 1:].mean(axis=1)
+    med = np.median(mean)
+    mad = 1.4826 * np.median(np.abs(mean - med))
+    return (mean - med) > z_max * max(mad, 1e-12 * max(med, 1e-300))
+
+
+def centroid_normals(points: np.ndarray, k: int) -> np.ndarray:
+    """Outward vectors ``p - mean(k nearest neighbours of p)``, scaled to unit mean length.
+
+    For a blurred, volume-filling cloud (an early x0_hat) PCA normals have no consistent
+    orientation; these do: boundary points get long outward vectors, interior points almost none,
+    so DPSR of them is the indicator of the blob. On thin surfaces they point along the mean
+    curvature and are weaker than :func:`estimate_normals`, hence only the fallback.
+    """
+    points = np.asarray(points, dtype=np.float64)
+    _, nbr = cKDTree(points).query(points, k=min(k, len(points)))
+    vec = points - points[nbr].mean(axis=1)
+    return vec / max(np.linalg.norm(vec, axis=1).mean(), 1e-300)
+
+
 def estimate_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """Consistently oriented, outward unit normals of a surface point cloud.
 

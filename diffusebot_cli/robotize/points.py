@@ -1,6 +1,7 @@
 """Point cloud (a diffusion sample x0_hat) -> robot: the full robotizing of paper Sec. 2.3.
 
-normalise into the workspace -> PCA normals -> DPSR -> Shape-As-Points (modified Chamfer) ->
+drop far strays -> normalise into the workspace -> PCA normals (neighbourhood-centroid normals
+for blurred blobs where those leave the surface open) -> DPSR -> Shape-As-Points (modified Chamfer) ->
 marching cubes, largest component -> solid particles on the lattice -> k-means actuators.
 The returned :class:`Robot` keeps the source points and the normalisation, which is all that
 :func:`~diffusebot_cli.robotize.gradmap.solid_from_sample` needs to carry d loss / d solid back
@@ -14,10 +15,10 @@ import trimesh
 
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
-from diffusebot_cli.robotize.normals import estimate_normals
+from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, stray_mask
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.robot import Robot, build_robot
-from diffusebot_cli.robotize.sap import shape_as_points
+from diffusebot_cli.robotize.sap import ReconstructionError, shape_as_points
 
 # The workspace spans this fraction of DPSR's periodic unit cube, leaving a margin so the
 # smoothed field of one side does not wrap around onto the other.
@@ -53,18 +54,22 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
 
     Returns
     -------
-    The robot, with ``mesh`` (workspace frame), ``source_points`` and the normalisation set.
+    The robot, with ``mesh`` (workspace frame), ``source_points`` (all of ``points``, strays
+    included: the gradient map's kernel gives far points almost no weight) and the normalisation.
     """
     points = check_points(points, where)
     cfg = recipe.robotize
+    core = points[~stray_mask(points, cfg.normal_neighbours, cfg.outlier_z)]
+    core = check_points(core, f"{where} (without its {len(points) - len(core)} stray points)")
     workspace = np.asarray(recipe.setup.workspace, dtype=np.float64)
-    center, scale = fit_to_workspace(points, workspace)
-    local = (points - center) * scale
+    center, scale = fit_to_workspace(core, workspace)
+    local = (core - center) * scale
     length = workspace.max() / DOMAIN_FILL  # workspace frame -> DPSR unit cube
-    normals = estimate_normals(local, cfg.normal_neighbours)
-    try:
-        fit = shape_as_points(
-            local / length + 0.5,
+    target = local / length + 0.5
+
+    def fit(normals: np.ndarray):
+        return shape_as_points(
+            target,
             normals,
             res=cfg.grid_resolution,
             sigma=cfg.dpsr_sigma,
@@ -75,7 +80,15 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
             inside_weight=cfg.inside_weight,
             progress=progress,
         )
-    except DiffusebotError as exc:
-        raise DiffusebotError(f"{where}: {exc}") from None
-    mesh = trimesh.Trimesh((np.asarray(fit.mesh.vertices) - 0.5) * length, fit.mesh.faces, process=False)
+
+    try:
+        result = fit(estimate_normals(local, cfg.normal_neighbours))
+    except ReconstructionError:
+        # A blurred, volume-filling sample: PCA normals disagree and the field leaks out of the
+        # grid. Neighbourhood-centroid normals orient such a blob outward (see centroid_normals).
+        try:
+            result = fit(centroid_normals(local, 2 * cfg.normal_neighbours))
+        except ReconstructionError as exc:
+            raise DiffusebotError(f"{where}: {exc}") from None
+    mesh = trimesh.Trimesh((np.asarray(result.mesh.vertices) - 0.5) * length, result.mesh.faces, process=False)
     return build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale)

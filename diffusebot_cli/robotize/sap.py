@@ -24,6 +24,10 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.robotize.dpsr import DPSR, interpolate, splat
 
 
+class ReconstructionError(DiffusebotError):
+    """The oriented points define no closed surface (no sign change, or inside reaching the grid's faces)."""
+
+
 @contextmanager
 def single_thread():
     """Run torch on one thread: at 64^3 the FFTs and splats take ~1 ms, and a second thread on a
@@ -47,12 +51,12 @@ def extract_mesh(phi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     res = phi.shape[0]
     if not (phi.max() > 0 > phi.min()):
-        raise DiffusebotError("the reconstructed field has no surface (the point cloud encloses no volume)")
+        raise ReconstructionError("the reconstructed field has no surface (the point cloud encloses no volume)")
     border = np.concatenate([phi[[0, -1]].ravel(), phi[:, [0, -1]].ravel(), phi[:, :, [0, -1]].ravel()])
     if border.max() > 0:
         # An inside region reaching the periodic grid's faces has no closed boundary: an open
         # sheet or a cloud whose normals disagree, not a solid.
-        raise DiffusebotError("the reconstructed surface is open (the point cloud does not enclose a volume)")
+        raise ReconstructionError("the reconstructed surface is open (the point cloud does not enclose a volume)")
     verts, faces, normals, _ = marching_cubes(phi, level=0.0)
     return verts / res, faces[:, ::-1].copy(), normals
 

@@ -2,12 +2,13 @@
 normals' orientation."""
 
 import numpy as np
+import pytest
 import torch
 import trimesh
 
 from diffusebot_cli.robotize.dpsr import DPSR, interpolate, splat
 from diffusebot_cli.robotize.normals import estimate_normals
-from diffusebot_cli.robotize.sap import extract_mesh, shape_as_points
+from diffusebot_cli.robotize.sap import ReconstructionError, extract_mesh, shape_as_points
 
 
 def _sphere(n, radius=0.3, seed=0):
@@ -76,3 +77,12 @@ def test_normals_point_outward_on_a_torus():
     normals = estimate_normals(pts, 16)
     agree = np.einsum("ij,ij->i", normals, mesh.face_normals[face])
     assert np.mean(agree > 0.5) > 0.97
+
+
+def test_fields_without_a_closed_surface_are_refused():
+    g = np.arange(16) / 16
+    half_space = np.broadcast_to(0.5 - g, (16, 16, 16)).copy()  # inside reaches the grid's faces
+    with pytest.raises(ReconstructionError, match="open"):
+        extract_mesh(half_space)
+    with pytest.raises(ReconstructionError, match="no surface"):
+        extract_mesh(np.full((16, 16, 16), -0.5))

@@ -104,10 +104,6 @@ def test_bad_index_is_refused_before_anything_is_written(tmp_path):
     [
         (np.random.default_rng(0).uniform(size=(10, 3)), "too few"),
         (np.c_[np.random.default_rng(0).uniform(size=(200, 2)), np.zeros(200)], "flat or degenerate"),
-        (
-            np.c_[np.random.default_rng(0).uniform(size=(300, 2)), 1e-3 * np.random.default_rng(1).normal(size=300)],
-            "does not enclose a volume",
-        ),
     ],
 )
 def test_clouds_that_cannot_be_robots_are_refused(tmp_path, points, message):
@@ -116,6 +112,35 @@ def test_clouds_that_cannot_be_robots_are_refused(tmp_path, points, message):
         robotize_to_files(load_recipe("crawling"), tmp_path / "r.h5", source=tmp_path / "bad.ply")
     assert "bad.ply" in str(err.value) and "\n" not in str(err.value)
     assert not (tmp_path / "r.h5").exists()
+
+
+def test_blurred_blob_falls_back_to_centroid_normals(monkeypatch):
+    """A volume-filling Gaussian cloud (an early x0_hat) with far strays: its PCA normals leave the
+    DPSR field open, the centroid-normal fallback closes it, and the strays set neither the scale
+    nor the shape."""
+    import diffusebot_cli.robotize.points as points_module
+
+    used = []
+    original = points_module.centroid_normals
+    monkeypatch.setattr(points_module, "centroid_normals", lambda *a: used.append(1) or original(*a))
+    rng = np.random.default_rng(2)
+    blob = rng.normal(size=(1000, 3)) * [0.3, 0.15, 0.2]
+    strays = rng.uniform(-3, 3, size=(24, 3))
+    robot = robotize_points(np.concatenate([blob, strays]), load_recipe("crawling"))
+    assert used and robot.mesh.is_watertight
+    extent = robot.positions.max(0) - robot.positions.min(0)
+    # the blob's own proportions (0.3 : 0.15 : 0.2) survive, not the strays' cube
+    assert extent[0] > 1.5 * extent[1] and extent[2] > 1.1 * extent[1]
+    assert robot.source_points.shape == (1024, 3)
+
+
+def test_a_thin_sheet_becomes_a_thin_plate_inside_the_workspace():
+    rng = np.random.default_rng(0)
+    sheet = np.c_[rng.uniform(size=(300, 2)), 1e-3 * rng.normal(size=300)]
+    robot = robotize_points(sheet, load_recipe("crawling"))
+    extent = robot.positions.max(0) - robot.positions.min(0)
+    assert extent[2] < 0.25 * extent[0]
+    assert np.all(np.abs(robot.positions) <= 0.04 + 1e-6)
 
 
 @pytest.mark.slow
