@@ -163,7 +163,7 @@ class RobotizeConfig:
     kernel_alpha: float = _f(20.0, "alpha of the Gaussian kernel gradient map")
     normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
     dpsr_sigma: float = _f(2.0, "DPSR Gaussian smoothing width, grid cells (SAP's sig)")
-    outlier_z: float = _f(10.0, "points whose mean k-NN distance has a robust z-score above this are strays, left out (0: keep all)")
+    outlier_z: float = _f(15.0, "points whose mean k-NN distance has a robust z-score above this are strays, left out (0: keep all)")
 
 
 @dataclass
