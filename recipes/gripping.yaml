@@ -50,12 +50,13 @@ profiles:
     robotize: {grid_resolution: 64, sap_iterations: 20}
     prior: {sampler: ddim, steps: 32}
     embed_opt:
-      epochs: 10
-      buffer_size: 24
-      min_buffer_size: 8
-      samples_per_epoch: 8
+      # 6 epochs x 6 samples: about 36 robotize + simulate evaluations
+      epochs: 6
+      buffer_size: 12
+      min_buffer_size: 6
+      samples_per_epoch: 6
       train_iters_per_epoch: 4
-      top_k: 4
+      top_k: 3
       batch_size: 4
       learning_rate: 0.05
     codesign:
