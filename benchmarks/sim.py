@@ -64,11 +64,11 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
     out = dict(kind="task", task=task, profile=profile, particles=ep.sim.n, robot_particles=ep.n_robot,
                grid=list(ep.sim.scene.dims), cells=ep.sim.scene.n_cells, frames=n_frames, substeps=sub,
                dx=recipe.sim.dx, dt=recipe.sim.dt, warmup_fwd_s=round(time.perf_counter() - tc, 2))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     with torch.no_grad():
         traj = ep.run()
     fwd = time.perf_counter() - t0
-    out.update(fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd, metric=t.metric(traj, ep),
+    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd, metric=t.metric(traj, ep),
                failed=traj.failed, peak_rss_fwd_mb=round(peak_rss_mb(), 1))
     if grad:
         x0 = torch.from_numpy(ep.sim.initial_state()[:, 0:3]).requires_grad_(True)
@@ -77,8 +77,9 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
         def fwd_bwd():
             traj = ep.run(x0=x0)
             loss = t.loss(traj, ep)
-            tb = time.perf_counter()
+            tb, cb = time.perf_counter(), time.process_time()
             loss.backward()
+            out["bwd_cpu_s"] = round(time.process_time() - cb, 3)
             return time.perf_counter() - tb
 
         tw = time.perf_counter()
@@ -89,6 +90,7 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
         t1 = time.perf_counter()
         bwd = fwd_bwd()
         total = time.perf_counter() - t1
+        out["bwd_cpu_over_fwd_cpu"] = round(out["bwd_cpu_s"] / out["fwd_cpu_s"], 2)
         g = x0.grad.abs().sum().item() + sum(float(p.grad.abs().sum()) for p in params if p.grad is not None)
         out.update(fwdbwd_s=round(total, 3), bwd_s=round(bwd, 3), fwd_graph_s=round(total - bwd, 3),
                    bwd_over_fwd=round(bwd / fwd, 2), fwdbwd_pss=ep.sim.n * sub / total,
@@ -178,6 +180,37 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
 
 
+def table(path: Path) -> str:
+    """Markdown tables of a results file."""
+    rows = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
+    out = ["| task | profile | particles | grid | fwd s | fwd Mpss | fwd+bwd s | f+b Mpss | bwd/fwd | peak RSS MB (fwd / f+b) |",
+           "|---|---|---:|---|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        if r.get("kind") == "task" and "fwdbwd_s" in r:
+            out.append(f"| {r['task']} | {r['profile']} | {r['particles']:,} | {'x'.join(map(str, r['grid']))} | "
+                       f"{r['fwd_s']:.2f} | {r['fwd_pss'] / 1e6:.2f} | {r['fwdbwd_s']:.2f} | {r['fwdbwd_pss'] / 1e6:.2f} | "
+                       f"{r['bwd_over_fwd']:.2f} | {r['peak_rss_fwd_mb']:.0f} / {r['peak_rss_fwdbwd_mb']:.0f} |")
+    hz = [r for r in rows if r.get("kind") == "horizon" and "fwdbwd_s" in r]
+    if hz:
+        out += ["", "| horizon (crawling, quick) | substeps | fwd+bwd s | peak RSS MB |", "|---|---:|---:|---:|"]
+        out += [f"| {r['frames']} frames | {r['substeps']} | {r['fwdbwd_s']:.2f} | {r['peak_rss_fwdbwd_mb']:.0f} |" for r in hz]
+    peer = [r for r in rows if r.get("kind") in ("cube", "genesis")]
+    if peer:
+        out += ["", "| peer scene (2,197-particle cube, 1,700 substeps) | grid | fwd s | fwd Mpss | fwd+bwd s | f+b Mpss |",
+                "|---|---|---:|---:|---:|---:|"]
+        for r in peer:
+            if "error" in r:
+                out.append(f"| {r['kind']} | error: {r['error'].splitlines()[-1][:80]} | | | | |")
+                continue
+            name = f"ours, {r['layout']} grid" if r["kind"] == "cube" else f"Genesis {r.get('material', '')}/{r.get('model', '')}"
+            grid = "x".join(map(str, r.get("grid", r.get("grid_res", []))))
+            fb = r.get("fwdbwd_s", r.get("fwd_bwd_s"))
+            fbp = r.get("fwdbwd_pss", r["particles"] * r.get("n_substeps", 1700) / fb if fb else None)
+            out.append(f"| {name} | {grid} | {r['fwd_s']:.2f} | {r['particle_substeps_per_s' if r['kind'] == 'genesis' else 'fwd_pss'] / 1e6:.2f} | "
+                       f"{'' if fb is None else f'{fb:.2f}'} | {'' if fbp is None else f'{fbp / 1e6:.2f}'} |")
+    return "\n".join(out) + "\n"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--worker", nargs="*", help=argparse.SUPPRESS)
@@ -186,7 +219,11 @@ def main() -> None:
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--profiles", default="quick,paper")
     p.add_argument("--genesis-python", default="/tmp/gs/bin/python")
+    p.add_argument("--table", type=Path, default=None, help="print Markdown tables of a results file and exit")
     a = p.parse_args()
+    if a.table is not None:
+        print(table(a.table), end="")
+        return
     if a.worker is not None:
         kind, *rest = a.worker
         if kind == "task":

@@ -69,3 +69,4 @@ def test_simulate_refuses_bad_input_with_exit_code_2(run_cli, tmp_path):
     assert_one_line_error(proc, "robot.h5", "particle spacing")
     assert not (tmp_path / "r.h5").exists()
     assert_one_line_error(run_cli("simulate", robot, "--task", "swimming"), "swimming")
+    assert_one_line_error(run_cli("simulate", robot, "--arch", "tpu"), "--arch", "tpu")
