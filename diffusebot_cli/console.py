@@ -58,9 +58,12 @@ class _Bar:
             self._progress.update(self._task, description=description, **fields)
 
 
+_live: list[Progress] = []  # the one Rich live display; nested bars become extra rows of it
+
+
 @contextmanager
 def progress(description: str, total: float | None) -> Iterator[_Bar]:
-    """A Rich progress bar (no-op when quiet).
+    """A Rich progress bar (no-op when quiet); a bar opened inside another becomes a row below it.
 
     Parameters
     ----------
@@ -70,6 +73,14 @@ def progress(description: str, total: float | None) -> Iterator[_Bar]:
     if is_quiet():
         yield _Bar(None, None)
         return
+    if _live:
+        outer = _live[-1]
+        task_id = outer.add_task(description, total=total)
+        try:
+            yield _Bar(outer, task_id)
+        finally:
+            outer.remove_task(task_id)
+        return
     columns = [
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),
@@ -78,8 +89,11 @@ def progress(description: str, total: float | None) -> Iterator[_Bar]:
         TimeRemainingColumn(),
     ]
     with Progress(*columns, console=err_console, transient=False) as bar:
-        task_id = bar.add_task(description, total=total)
-        yield _Bar(bar, task_id)
+        _live.append(bar)
+        try:
+            yield _Bar(bar, bar.add_task(description, total=total))
+        finally:
+            _live.pop()
 
 
 def track(items: Iterable[T], description: str, total: int | None = None) -> Iterator[T]:

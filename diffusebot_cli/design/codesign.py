@@ -167,6 +167,7 @@ def run_codesign(
     denoise = GuidedDenoiser(model, conds, scales)
     history: list[CodesignStep] = []
     skipped: list[str] = []
+    shown: dict = {}  # the progress bar, once open, so co-design steps can show their score
 
     def design_steps(t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
         """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
@@ -188,6 +189,7 @@ def run_codesign(
                 break
             if k == 0:
                 history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
+                shown["bar"].update(description=f"co-design {recipe.task}: t={t} score {score:.4f}")
             grad_xt = torch.zeros_like(x_t)
             grad_xt[0, :, :3] = g0 / math.sqrt(abar)  # dx0_hat/dx_t = 1/sqrt(abar_t) (Eq. 4, eps fixed)
             stepper.control_step()
@@ -205,6 +207,7 @@ def run_codesign(
     use_hook = active and not post_hoc
     steps = recipe.prior.steps
     with console.progress(f"co-design {recipe.task}", steps) as bar:
+        shown["bar"] = bar
         out = sample(model, cond, n=1, steps=steps, method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
                      extra=extra, generator=torch.Generator().manual_seed(seed), hook=hook if use_hook else None,
                      on_step=bar.advance)
@@ -213,8 +216,11 @@ def run_codesign(
         # The same simulator budget after sampling: the co-design steps run on the final sample (t = 0),
         # each with the step size it would have had inside the diffusion.
         x = out.x
-        for t in times:
-            x = design_steps(0, x, step_t=t)
+        with console.progress(f"post-hoc co-design {recipe.task}", len(times)) as bar:
+            shown["bar"] = bar
+            for t in times:
+                x = design_steps(0, x, step_t=t)
+                bar.advance()
         x0 = x[..., :3]
     return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations,
                           skipped=skipped)
