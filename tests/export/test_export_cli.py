@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
 import trimesh
 
 from diffusebot_cli.artifacts import write_artifact
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.export.api import ExportOptions, export_design
 from tests.conftest import assert_one_line_error
 from tests.export.helpers import write_designed, write_mesh_robot, write_robotized
 
@@ -60,23 +64,29 @@ def test_unrepairable_mesh_is_refused_and_nothing_is_written(tmp_path, run_cli):
     assert_one_line_error(proc, "open.h5", "cannot be made watertight", "--from-particles")
     assert not out.exists() or not any(out.rglob("*"))
     # the advertised way out works: mesh the particles instead
-    proc = run_cli("export", src, "--stl", out / "part.stl", "--from-particles")
-    assert proc.returncode == 0, proc.stderr
+    export_design(src, ExportOptions(meshes=[out / "part.stl"], from_particles=True))
     assert trimesh.load_mesh(out / "part.stl").is_watertight
 
 
-def test_bad_flags_are_refused(tmp_path, run_cli):
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"meshes": [Path("a.xyz")]}, "unknown mesh format"),
+        ({"controller": Path("c.txt")}, "--controller must end in .csv or .json"),
+        ({}, "nothing to write"),
+        ({"meshes": [Path("a.stl")], "assembly": True}, "only the gripping task"),
+        ({"meshes": [Path("a.stl")], "size_mm": -3.0}, "--size-mm must be positive"),
+        ({"lattice": True, "actuators": Path("r")}, "--lattice shape the mesh output"),
+        ({"meshes": [Path("a.stl")], "lattice": True, "spacing_mm": 0.5}, "--spacing-mm"),
+        ({"png": Path("p.jpg")}, "--png must end in .png"),
+    ],
+)
+def test_bad_flags_are_refused_before_anything_is_written(tmp_path, kwargs, message):
+    # the CLI maps DiffusebotError to one line and exit 2 (checked above); here every flag check, in process
     src = tmp_path / "robot.h5"
     write_robotized(src)
-    cases = [
-        (["--stl", tmp_path / "a.xyz"], "unknown mesh format"),
-        (["--controller", tmp_path / "c.txt"], "--controller must end in .csv or .json"),
-        ([], "nothing to write"),
-        (["--stl", tmp_path / "a.stl", "--assembly"], "only the gripping task"),
-        (["--stl", tmp_path / "a.stl", "--size-mm", "-3"], "--size-mm must be positive"),
-        (["--lattice", "--actuators", tmp_path / "r"], "--lattice shape the mesh output"),
-        (["--stl", tmp_path / "a.stl", "--lattice", "--spacing-mm", "0.5"], "--spacing-mm"),
-    ]
-    for args, message in cases:
-        assert_one_line_error(run_cli("export", src, *args), message)
-    assert not any(tmp_path.glob("a.*")) and not (tmp_path / "r").exists()
+    opts = ExportOptions(**{k: ([tmp_path / p for p in v] if k == "meshes" else tmp_path / v if isinstance(v, Path) else v)
+                            for k, v in kwargs.items()})
+    with pytest.raises(DiffusebotError, match=re.escape(message)):
+        export_design(src, opts)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.h5"]
