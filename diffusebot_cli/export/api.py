@@ -79,6 +79,8 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
         raise DiffusebotError("export: nothing to write; give --stl/--obj/--ply OUT, --actuators DIR, --controller FILE or --png")
     if (opts.assembly or opts.lattice) and not opts.meshes:
         raise DiffusebotError("export: --assembly and --lattice shape the mesh output; give --stl/--obj/--ply OUT too")
+    if opts.rollout is not None and opts.controller is None:
+        raise DiffusebotError("export: --rollout is the source of --controller; give --controller FILE too")
     if opts.png is not None and opts.png.suffix.lower() != ".png":
         raise DiffusebotError(f"{opts.png}: --png must end in .png")
     solid = load_solid(design)

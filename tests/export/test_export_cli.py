@@ -79,6 +79,7 @@ def test_unrepairable_mesh_is_refused_and_nothing_is_written(tmp_path, run_cli):
         ({"lattice": True, "actuators": Path("r")}, "--lattice shape the mesh output"),
         ({"meshes": [Path("a.stl")], "lattice": True, "spacing_mm": 0.5}, "--spacing-mm"),
         ({"png": Path("p.jpg")}, "--png must end in .png"),
+        ({"meshes": [Path("a.stl")], "rollout": Path("run.h5")}, "--rollout is the source of --controller"),
     ],
 )
 def test_bad_flags_are_refused_before_anything_is_written(tmp_path, kwargs, message):
