@@ -384,6 +384,7 @@ def export_command(
     obj: Annotated[Path | None, typer.Option("--obj", help="write the printable mesh as OBJ (mm)")] = None,
     ply: Annotated[Path | None, typer.Option("--ply", help="write the printable mesh as binary PLY (mm)")] = None,
     size_mm: Annotated[float, typer.Option("--size-mm", help="length of the part's longest side, mm")] = 80.0,
+    scale: Annotated[float | None, typer.Option("--scale", help="mm per workspace unit (instead of --size-mm)")] = None,
     assembly: Annotated[bool, typer.Option("--assembly", help="gripping: also the mirrored finger and the base")] = False,
     actuators: Annotated[Path | None, typer.Option("--actuators", help="folder: region meshes, regions.ply/json")] = None,
     controller: Annotated[Path | None, typer.Option("--controller", help="per-frame actuation table, .csv or .json")] = None,
@@ -399,7 +400,7 @@ def export_command(
     from diffusebot_cli.export.api import ExportOptions, export_design
 
     opts = ExportOptions(
-        meshes=[p for p in (stl, obj, ply) if p is not None], size_mm=size_mm, assembly=assembly,
+        meshes=[p for p in (stl, obj, ply) if p is not None], size_mm=size_mm, scale=scale, assembly=assembly,
         actuators=actuators, controller=controller, rollout=rollout, lattice=lattice, spacing_mm=spacing_mm,
         beam_mm=beam_mm, shell_mm=shell_mm, from_particles=from_particles, png=png, seed=OPTIONS["seed"],
     )

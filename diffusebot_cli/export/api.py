@@ -33,6 +33,7 @@ class ExportOptions:
 
     meshes: list[Path] = field(default_factory=list)  # --stl/--obj/--ply outputs
     size_mm: float = 80.0
+    scale: float | None = None  # mm per workspace unit; overrides size_mm
     assembly: bool = False
     actuators: Path | None = None
     controller: Path | None = None
@@ -86,7 +87,7 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
     solid = load_solid(design)
     console.status(f"meshing {design}")
     surface = surface_of(solid, from_particles=opts.from_particles)
-    frame = ExportFrame.fit(surface, opts.size_mm)
+    frame = ExportFrame.fit(surface, opts.size_mm, opts.scale)
     part = frame.mesh(surface)
     positions, actuator = solid.data["positions"], solid.data["actuator"]
 
@@ -101,7 +102,8 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
         "units": "mm",
         "frame": "z up (workspace y), x = workspace x, y = -workspace z; main part's bounding box from the origin",
         "workspace_to_mm": np.round(frame.matrix, 9).tolist(),
-        "size_mm": opts.size_mm,
+        "size_mm": round(float(np.ptp(part.vertices, axis=0).max()), 4),
+        "mm_per_unit": frame.scale,
         "solid": mesh_report(part),
         "files": {},
     }

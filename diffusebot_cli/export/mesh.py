@@ -177,12 +177,15 @@ class ExportFrame:
     offset: np.ndarray  # (3,) mm
 
     @classmethod
-    def fit(cls, mesh: trimesh.Trimesh, size_mm: float) -> ExportFrame:
-        """The frame in which ``mesh``'s longest side is ``size_mm`` and its bounding box starts at 0."""
-        if not size_mm > 0:
-            raise DiffusebotError(f"--size-mm must be positive, got {size_mm:g}")
-        extent = float(np.ptp(mesh.vertices, axis=0).max())
-        scale = size_mm / extent
+    def fit(cls, mesh: trimesh.Trimesh, size_mm: float, scale: float | None = None) -> ExportFrame:
+        """The frame in which ``mesh``'s longest side is ``size_mm`` (or that has ``scale`` mm per
+        workspace unit, when given) and its bounding box starts at 0."""
+        if scale is None:
+            if not size_mm > 0:
+                raise DiffusebotError(f"--size-mm must be positive, got {size_mm:g}")
+            scale = size_mm / float(np.ptp(mesh.vertices, axis=0).max())
+        elif not scale > 0:
+            raise DiffusebotError(f"--scale must be positive, got {scale:g}")
         rotated = scale * np.asarray(mesh.vertices) @ _Y_UP_TO_Z_UP.T
         return cls(scale=scale, offset=-rotated.min(axis=0))
 

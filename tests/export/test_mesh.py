@@ -83,3 +83,12 @@ def test_repair_refuses_a_mesh_with_a_large_hole():
     keep = sphere.triangles_center[:, 2] < 0.5  # cut off a cap
     with pytest.raises(DiffusebotError, match="cannot be made watertight"):
         make_printable(trimesh.Trimesh(sphere.vertices, sphere.faces[keep]), "capless.h5")
+
+
+def test_scale_sets_mm_per_unit(tmp_path):
+    src = tmp_path / "robot.h5"
+    robot = write_robotized(src)
+    export_design(src, ExportOptions(meshes=[tmp_path / "part.stl"], scale=1000.0))
+    mesh = trimesh.load_mesh(tmp_path / "part.stl")
+    assert np.ptp(mesh.vertices, axis=0).max() == pytest.approx(1000.0 * np.ptp(robot.mesh.vertices, axis=0).max(), rel=1e-6)
+    assert mesh.volume == pytest.approx(robot.mesh.volume * 1000.0**3, rel=1e-4)
