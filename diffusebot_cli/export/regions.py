@@ -22,8 +22,8 @@ from diffusebot_cli.export.mesh import ExportFrame, make_printable, mesh_occupan
 from diffusebot_cli.robotize.solidify import inside_lattice_points
 from diffusebot_cli.sim.lattice import particle_lattice
 
-# Region grid cells per particle spacing: 2 keeps the staircase error of a region's boundary
-# near 1% of a small robot's volume at a few seconds' cost.
+# Region grid cells per particle spacing: at 2 a 552-particle sphere's regions, contoured at a
+# fixed level, already summed to 98.9% of the whole; the volume matching below does the rest.
 _SUPERSAMPLE = 2
 
 # Tab10-like colours, one per region; passive material is grey.
