@@ -165,7 +165,7 @@ def _beams(vertices: np.ndarray, edges: np.ndarray, beam_mm: float, bar) -> mf.M
     block = np.floor((mid - mid.min(axis=0)) / (4 * np.median(length))).astype(np.int64)
     order = np.lexsort(block.T[::-1])
     batches = np.array_split(order, max(1, len(order) // _BATCH))
-    bar.update(total=len(batches) + 4)  # + core, edges, voids, lattice
+    bar.update(description=f"lattice: {len(edges)} beams", total=len(batches) + 4)  # + core, edges, voids, lattice
     parts = []
     for batch in batches:
         hulls = [mf.Manifold.hull_points(np.vstack([vertices[a] + tip, vertices[b] + tip])) for a, b in edges[batch]]
