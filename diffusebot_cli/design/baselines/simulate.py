@@ -15,6 +15,8 @@ artifact's.
 
 from __future__ import annotations
 
+import inspect
+
 import numpy as np
 import torch
 
@@ -26,6 +28,11 @@ from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.robot import Robot, particle_spacing
 from diffusebot_cli.sim.controllers import Controller
 from diffusebot_cli.sim.tasks import Episode, get_task
+
+
+def has_material_gradients() -> bool:
+    """Whether this simulator's rollouts take a differentiable per-particle ``material``."""
+    return "material" in inspect.signature(Episode.run).parameters
 
 
 def design_rows(episode: Episode, recipe: Recipe) -> np.ndarray:
@@ -86,6 +93,9 @@ class TaskSimulator:
     """The recipe's task as a baseline simulator: build, roll out with the design's material, score."""
 
     def __init__(self, recipe: Recipe, arch: str = "auto"):
+        if not has_material_gradients():
+            raise DiffusebotError("this simulator build has no per-particle material gradients "
+                                  "(Episode.run(material=...)); baselines cannot co-optimise designs with it")
         self.recipe, self.arch = recipe, arch
         self.task = get_task(recipe.task)
         self.worst_score = worst_score(recipe.task)

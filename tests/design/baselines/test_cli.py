@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import pytest
+
+from diffusebot_cli.artifacts import read_artifact
+from diffusebot_cli.design.baselines.simulate import has_material_gradients
 from tests.conftest import assert_one_line_error
 
 
@@ -16,3 +20,17 @@ def test_bad_inits_exit_2(run_cli, tmp_path):
     out = tmp_path / "design.h5"
     assert_one_line_error(run_cli("baseline", "--method", "voxel", "--task", "crawling", "--inits", "0", "-o", out), "--inits")
     assert not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not has_material_gradients(), reason="simulator without material gradients")
+def test_tiny_run_writes_a_design_inspect_and_export_accept(run_cli, tmp_path):
+    out = tmp_path / "design.h5"
+    proc = run_cli("--quiet", "baseline", "--method", "voxel", "--task", "crawling", "--inits", "1", "--arch", "cpu",
+                   "--set", "sim.frames=3", "--set", "baseline.steps=1", "-o", out, timeout=1800)
+    assert proc.returncode == 0, proc.stderr
+    art = read_artifact(out, "design")
+    assert art.attrs["method"] == "voxel" and art.attrs["controller_kind"] == "sine" and art.attrs["inits"] == 1
+    assert art.data["history/score"].shape == (2,)
+    assert run_cli("inspect", out).returncode == 0
+    assert run_cli("export", out, "--stl", tmp_path / "design.stl").returncode == 0
