@@ -108,3 +108,16 @@ def test_written_design_round_trips(recipe, tmp_path):
     ctrl = read_controller(art)
     for name, arr in res.controller.arrays().items():
         np.testing.assert_allclose(ctrl.arrays()[name], arr)
+
+
+def test_passive_task_has_no_controller_and_no_groups():
+    recipe = load_recipe("balancing", overrides=TINY + ["baseline.steps=1"])
+
+    class Passive(StandIn):
+        def __call__(self, robot, mat, controller, grad):
+            assert controller is None and mat.onehot.shape[1] == 0 and (robot.actuator == -1).all()
+            loss = -(mat.density * mat.stiffness).mean() * 1e-6
+            return Outcome(float(-loss.detach()), loss if grad else loss.detach())
+
+    res = run_baseline("implicit", recipe, seed=0, inits=1, simulator=Passive())
+    assert res.controller is None and res.history["score"].shape == (2,)
