@@ -45,7 +45,8 @@ def cutaway_png(mesh: trimesh.Trimesh, path: str | os.PathLike, *, size: tuple[i
     half = from_manifold(to_manifold(mesh).trim_by_plane(normal, float(centre @ normal)))
     fwd, right, up = _camera(np.array([0.45, 1.0, -0.55]))
     w, h = size
-    corners = np.array([[x, y, z] for x in mesh.bounds[:, 0] for y in mesh.bounds[:, 1] for z in mesh.bounds[:, 2]]) - centre
+    view = half.bounds.mean(axis=0)  # frame the half that is drawn
+    corners = np.array([[x, y, z] for x in half.bounds[:, 0] for y in half.bounds[:, 1] for z in half.bounds[:, 2]]) - view
     scale = 0.92 * min(w / (2 * np.abs(corners @ right).max()), h / (2 * np.abs(corners @ up).max()))
     count = int(min(_MAX_SAMPLES, _SAMPLES_PER_PIXEL * half.area * scale**2 / 2))
     points, face = trimesh.sample.sample_surface(half, count, seed=seed)
@@ -54,7 +55,7 @@ def cutaway_png(mesh: trimesh.Trimesh, path: str | os.PathLike, *, size: tuple[i
         np.abs((half.triangles_center - centre) @ normal) < 1e-3
     )
     on_cut = cut_faces[face]
-    rel = points - centre
+    rel = points - view
     u = np.floor(w / 2 + (rel @ right) * scale).astype(np.int64)
     v = np.floor(h / 2 - (rel @ up) * scale).astype(np.int64)
     depth = rel @ fwd
