@@ -55,11 +55,12 @@ class Kernels:
         self.grid_m = ti.field(float, shape=(S, g_cap), needs_grad=True)
         self.grid_v_out = vec((S, g_cap))
         self.act = ti.field(float, shape=N_ACT, needs_grad=True)
-        # per-particle material (not differentiated)
-        self.mass = ti.field(float, shape=n_cap)
-        self.mu = ti.field(float, shape=n_cap)
-        self.lam = ti.field(float, shape=n_cap)
-        self.act_id = ti.field(ti.i32, shape=n_cap)
+        # per-particle material, differentiable for design optimisation (baseline representations)
+        self.mass = ti.field(float, shape=n_cap, needs_grad=True)
+        self.mu = ti.field(float, shape=n_cap, needs_grad=True)
+        self.lam = ti.field(float, shape=n_cap, needs_grad=True)
+        # weight of each actuator group in a particle's muscle (one-hot for a robotized robot)
+        self.act_w = ti.Vector.field(N_ACT, float, shape=n_cap, needs_grad=True)
         self.glued = ti.field(ti.i32, shape=n_cap)
         self.fibre = ti.Vector.field(3, float, shape=n_cap)
         # scene constants
@@ -126,7 +127,7 @@ class Kernels:
         mass: ti.types.ndarray(),
         mu: ti.types.ndarray(),
         lam: ti.types.ndarray(),
-        act_id: ti.types.ndarray(),
+        act_w: ti.types.ndarray(),
         glued: ti.types.ndarray(),
         fibre: ti.types.ndarray(),
     ):
@@ -134,10 +135,21 @@ class Kernels:
             self.mass[p] = mass[p]
             self.mu[p] = mu[p]
             self.lam[p] = lam[p]
-            self.act_id[p] = act_id[p]
+            for j in ti.static(range(N_ACT)):
+                self.act_w[p][j] = act_w[p, j]
             self.glued[p] = glued[p]
             for d in ti.static(range(3)):
                 self.fibre[p][d] = fibre[p, d]
+
+    @ti.kernel
+    def store_material_grad(self, n: ti.i32, out: ti.types.ndarray()):
+        # columns: mass, mu, lambda, then the weight of each actuator group
+        for p in range(n):
+            out[p, 0] = self.mass.grad[p]
+            out[p, 1] = self.mu.grad[p]
+            out[p, 2] = self.lam.grad[p]
+            for j in ti.static(range(N_ACT)):
+                out[p, 3 + j] = self.act_w.grad[p][j]
 
     @ti.kernel
     def clear_grads(self, n: ti.i32, ncell: ti.i32):
@@ -154,6 +166,11 @@ class Kernels:
             self.grid_v_out.grad[s, i] = ti.Vector.zero(float, 3)
         for a in range(N_ACT):
             self.act.grad[a] = 0.0
+        for p in range(n):
+            self.mass.grad[p] = 0.0
+            self.mu.grad[p] = 0.0
+            self.lam.grad[p] = 0.0
+            self.act_w.grad[p] = ti.Vector.zero(float, N_ACT)
 
     # ---------------------------------------------------------------- one substep
     @ti.kernel
@@ -171,11 +188,13 @@ class Kernels:
             I = ti.Matrix.identity(float, 3)
             # neo-Hookean Kirchhoff stress tau = mu (F F^T - I) + lambda log(J) I
             tau = self.mu[p] * (F @ F.transpose() - I) + self.lam[p] * ti.log(J) * I
-            a_id = self.act_id[p]
-            if a_id >= 0:
-                # SoftZoo muscle: tau += s a(t) (F d)(F d)^T along the fibre d
-                Fd = F @ self.fibre[p]
-                tau += self.strength[None] * self.act[a_id] * Fd.outer_product(Fd)
+            # SoftZoo muscle: tau += s a(t) (F d)(F d)^T along the fibre d, with a particle's
+            # actuation a(t) = sum_j w_pj a_j(t) over the groups (w one-hot unless designed)
+            a = 0.0
+            for j in ti.static(range(N_ACT)):
+                a += self.act_w[p][j] * self.act[j]
+            Fd = F @ self.fibre[p]
+            tau += self.strength[None] * a * Fd.outer_product(Fd)
             # MLS-MPM fused force + APIC term (Hu et al. 2018 Eq. 29): -dt V_p 4/dx^2 tau + m_p C_p
             self.affine[s, p] = (-self.dt[None] * self.p_vol[None] * 4.0 * inv_dx * inv_dx) * tau + self.mass[
                 p

@@ -31,6 +31,7 @@ import torch
 from diffusebot_cli.errors import DiffusebotError
 
 STATE_DIM = 24  # x(3) v(3) C(9) F(9) per particle, packed row-major
+MAX_GROUPS = 16  # actuator groups the kernels hold (``_kernels.N_ACT``)
 _DTYPES = {"f32": (np.float32, torch.float32), "f64": (np.float64, torch.float64)}
 _RUNTIME: dict = {}
 _SOLVERS: dict = {}
@@ -279,14 +280,15 @@ class Simulation:
         init_taichi(arch, dtype)
         if particles.n == 0:
             raise SimulationError("the robot has no particles")
-        if particles.n_actuators > 16:
-            raise SimulationError(f"at most 16 actuator groups are supported, got {particles.n_actuators}")
+        if particles.n_actuators > MAX_GROUPS:
+            raise SimulationError(f"at most {MAX_GROUPS} actuator groups are supported, got {particles.n_actuators}")
         if len(scene.colliders) > 2:
             raise SimulationError(f"at most 2 box colliders per scene, got {len(scene.colliders)}")
         self.scene, self.particles = scene, particles
         self.np_dtype, self.torch_dtype = _DTYPES[_RUNTIME["dtype"]]
         self.solver = _solver_for(particles.n, scene.n_cells, scene.substeps)
         self.n = particles.n
+        self._act_w: np.ndarray | None = None  # (N, A) designed actuation weights; None: one-hot of actuator
 
     # ------------------------------------------------------------------ binding
     def _bind(self) -> None:
@@ -312,14 +314,35 @@ class Simulation:
             p.mass.astype(f),
             p.mu.astype(f),
             p.lam.astype(f),
-            p.actuator.astype(np.int32),
+            self._actuation_weights().astype(f),
             p.glued.astype(np.int32),
             np.ascontiguousarray(p.fibre.astype(f)),
         )
         s.owner = self
 
+    def _actuation_weights(self) -> np.ndarray:
+        """(N, MAX_GROUPS) weight of each actuator group in each particle's muscle."""
+        w = np.zeros((self.n, MAX_GROUPS))
+        if self._act_w is not None:
+            w[:, : self._act_w.shape[1]] = self._act_w
+        else:
+            on = self.particles.actuator >= 0
+            w[np.flatnonzero(on), self.particles.actuator[on]] = 1.0
+        return w
+
+    def set_material(self, material: np.ndarray) -> None:
+        """Replace the per-particle material by ``material`` (N, 3 + A): mass, mu, lambda and the
+        weight of each of A actuator groups (a designed robot's soft, per-particle membership)."""
+        material = np.asarray(material, dtype=np.float64)
+        if material.ndim != 2 or material.shape[0] != self.n or not 3 <= material.shape[1] <= 3 + MAX_GROUPS:
+            raise SimulationError(f"material must be (N={self.n}, 3 + A <= {3 + MAX_GROUPS}), got {material.shape}")
+        p = self.particles
+        p.mass, p.mu, p.lam = material[:, 0].copy(), material[:, 1].copy(), material[:, 2].copy()
+        self._act_w = material[:, 3:].copy()
+        self.solver.owner = None  # rebind on the next frame
+
     def _set_act(self, act: np.ndarray) -> None:
-        a = np.zeros(16, dtype=self.np_dtype)
+        a = np.zeros(MAX_GROUPS, dtype=self.np_dtype)
         a[: len(act)] = act
         self.solver.k.act.from_numpy(a)
 
@@ -364,9 +387,13 @@ class Simulation:
         return out
 
     def backward_frame(
-        self, state: np.ndarray, act: np.ndarray, grad_out: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Vector-Jacobian product of ``forward_frame``: returns (d/d state, d/d act)."""
+        self, state: np.ndarray, act: np.ndarray, grad_out: np.ndarray, n_material: int = 0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Vector-Jacobian product of ``forward_frame``: returns (d/d state, d/d act, d/d material).
+
+        ``n_material`` > 0 also returns the (N, n_material) gradient of the material columns of
+        :meth:`set_material` (mass, mu, lambda, group weights), else None.
+        """
         self._bind()
         k, n, nc, S = self.solver.k, self.n, self.scene.n_cells, self.scene.substeps
         act = np.asarray(act, dtype=self.np_dtype)
@@ -383,32 +410,45 @@ class Simulation:
         g_state = np.empty((n, STATE_DIM), dtype=self.np_dtype)
         k.store_state_grad(0, n, g_state)
         g_act = k.act.grad.to_numpy()[: len(act)].astype(self.np_dtype)
-        return g_state, g_act
+        g_mat = None
+        if n_material:
+            full = np.empty((n, 3 + MAX_GROUPS), dtype=self.np_dtype)
+            k.store_material_grad(n, full)
+            g_mat = full[:, :n_material]
+        return g_state, g_act, g_mat
 
 
 class _FrameFn(torch.autograd.Function):
-    """One frame of simulation as a differentiable torch op: (state, act) -> next state."""
+    """One frame of simulation as a differentiable torch op: (state, act[, material]) -> next state.
+
+    ``material`` is only a gradient target: its values must be the ones ``sim.set_material`` bound.
+    """
 
     @staticmethod
-    def forward(ctx, state: torch.Tensor, act: torch.Tensor, sim: Simulation) -> torch.Tensor:
+    def forward(ctx, state: torch.Tensor, act: torch.Tensor, material: torch.Tensor | None, sim: Simulation) -> torch.Tensor:
         s_np = state.detach().cpu().numpy()
         a_np = act.detach().cpu().numpy()
         ctx.sim = sim
+        ctx.n_material = 0 if material is None else material.shape[1]
         ctx.save_for_backward(state, act)
         return torch.from_numpy(sim.forward_frame(s_np, a_np)).to(state.device)
 
     @staticmethod
     def backward(ctx, grad: torch.Tensor):
         state, act = ctx.saved_tensors
-        g_s, g_a = ctx.sim.backward_frame(
-            state.detach().cpu().numpy(), act.detach().cpu().numpy(), grad.detach().cpu().numpy()
+        g_s, g_a, g_m = ctx.sim.backward_frame(
+            state.detach().cpu().numpy(), act.detach().cpu().numpy(), grad.detach().cpu().numpy(), ctx.n_material
         )
-        return torch.from_numpy(g_s).to(state.device), torch.from_numpy(g_a).to(act.device), None
+        g_m = None if g_m is None else torch.from_numpy(g_m).to(state.device)
+        return torch.from_numpy(g_s).to(state.device), torch.from_numpy(g_a).to(act.device), g_m, None
 
 
-def frame_step(sim: Simulation, state: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-    """Differentiable frame step; ``state`` (N, 24) and ``act`` (A,) in the simulation's dtype."""
-    return _FrameFn.apply(state, act, sim)
+def frame_step(sim: Simulation, state: torch.Tensor, act: torch.Tensor, material: torch.Tensor | None = None) -> torch.Tensor:
+    """Differentiable frame step; ``state`` (N, 24) and ``act`` (A,) in the simulation's dtype.
+
+    ``material`` (N, 3 + A), the tensor last given to ``sim.set_material``, receives its gradient.
+    """
+    return _FrameFn.apply(state, act, material, sim)
 
 
 @dataclass
@@ -446,12 +486,19 @@ def rollout(
     x0: torch.Tensor | None = None,
     v0: torch.Tensor | None = None,
     on_frame: Callable[[int], None] | None = None,
+    material: torch.Tensor | None = None,
 ) -> Trajectory:
     """Simulate ``frames`` frames; differentiable in ``x0``, ``v0`` and the controller's tensors.
+
+    ``material`` (N, 3 + A): per-particle mass, mu, lambda and actuator-group weights that replace
+    the particles' own (see ``Simulation.set_material``); the rollout is differentiable in it too.
 
     A blow-up (NaN, particles leaving the grid) stops the rollout and marks it failed; the
     trajectory then holds the frames up to the failure.
     """
+    if material is not None:
+        material = material.to(sim.torch_dtype)
+        sim.set_material(material.detach().cpu().numpy())
     base = torch.from_numpy(sim.initial_state())
     parts = [base[:, 0:3] if x0 is None else x0.to(sim.torch_dtype), base[:, 3:6] if v0 is None else v0.to(sim.torch_dtype)]
     state = torch.cat(parts + [base[:, 6:]], dim=1)
@@ -466,7 +513,7 @@ def rollout(
             act = torch.zeros(n_act, dtype=sim.torch_dtype)
         else:
             act = controller(f, f * sim.scene.frame_dt, state).to(sim.torch_dtype).reshape(-1)
-        state = frame_step(sim, state, act)
+        state = frame_step(sim, state, act, material)
         traj.states.append(state)
         traj.actions.append(act)
         why = sim.check(state.detach().numpy())

@@ -4,7 +4,8 @@ Taichi picks its float type once per process, so the float64 checks live in this
 ``test_gradients.py`` runs it with ``python -m tests.sim.f64_gradcheck`` and reads one JSON line.
 Scene: a small elastic block with two actuator groups resting on the ground (friction on),
 3 frames x 17 substeps. Loss: a random linear functional of the final positions plus the
-x-coordinate of the centre of mass, so every particle and every direction matters.
+x-coordinate of the centre of mass, so every particle and every direction matters. The material
+checks perturb every particle's mass, mu, lambda or actuator-group weight along a random direction.
 """
 
 from __future__ import annotations
@@ -74,6 +75,25 @@ def main() -> None:
 
         out["controller_amplitude"] = [float(sine.amplitude.grad[0, 0]), central(with_amp)]
         out["controller_phase"] = [float(sine.phase.grad[0, 1]), central(with_phase)]
+        # per-particle material (mass, mu, lambda, actuator-group weights), the design baselines'
+        # gradient: a fresh simulation of the same block with perturbed, non-one-hot material
+        msim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=act))
+        p = msim.particles
+        groups = np.column_stack([act == 0, act == 1]).astype(np.float64) * 0.5 + 0.25
+        base = np.column_stack([p.mass, p.mu, p.lam, groups]) * rng.uniform(0.8, 1.2, size=(len(x), 5))
+        mat = torch.tensor(base)
+
+        def mat_loss(m):
+            end = rollout(msim, seq, FRAMES, material=m).positions()[-1]
+            return (end * w).sum() * 0.1 + end[:, 0].mean() * 10
+
+        with torch.enable_grad():
+            m_var = mat.clone().requires_grad_(True)
+            mat_loss(m_var).backward()
+        for col, name in ((0, "material_mass"), (1, "material_mu"), (2, "material_lambda"), (3, "material_group_weight")):
+            d = torch.zeros_like(mat)
+            d[:, col] = torch.tensor(rng.normal(size=len(x))) * mat[:, col].abs().mean()
+            out[name] = [float((m_var.grad * d).sum()), central(lambda s, d=d: mat_loss(mat + s * d))]
     print(json.dumps(out))
 
 

@@ -21,7 +21,8 @@ def checks() -> dict:
 
 
 @pytest.mark.parametrize("name", ["position", "position_direction", "actuation", "initial_velocity_x",
-                                  "controller_amplitude", "controller_phase"])
+                                  "controller_amplitude", "controller_phase", "material_mass", "material_mu",
+                                  "material_lambda", "material_group_weight"])
 def test_gradient_matches_finite_difference(checks, name):
     analytic, fd = checks[name]
     assert abs(fd) > 1e-8, f"{name}: finite difference is zero, the check would be vacuous"

@@ -68,13 +68,19 @@ class Episode:
         controller: Controller | None = None,
         frames: int | None = None,
         on_frame=None,
+        material: torch.Tensor | None = None,
     ) -> Trajectory:
-        """Roll out; ``x0`` (scene frame, all particles) and ``v0`` default to the task's start."""
+        """Roll out; ``x0`` (scene frame, all particles) and ``v0`` default to the task's start.
+
+        ``material`` (N, 3 + A) replaces every particle's mass, mu, lambda and actuator-group
+        weights, differentiably (``sim.mpm.rollout``).
+        """
         ctrl = self.controller if controller is None else controller
         if ctrl is not None:
             p = self.sim.particles
             ctrl.bind(p.actuator, p.body)
-        return rollout(self.sim, ctrl, self.frames if frames is None else frames, x0=x0, v0=v0, on_frame=on_frame)
+        return rollout(self.sim, ctrl, self.frames if frames is None else frames, x0=x0, v0=v0, on_frame=on_frame,
+                       material=material)
 
 
 class Task:
