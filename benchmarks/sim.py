@@ -106,6 +106,10 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     torch.set_num_threads(1)
     from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, rollout
 
+    # the dense grid needs its own field bucket, i.e. a minutes-long reverse-mode compile; its
+    # forward pass already shows what the unit-cube grid costs
+    grad = grad and layout == "task"
+
     dx, psize, side, plane = 1 / 64, 0.0078, 0.1, 0.05
     dt = 5e-4 / 17
     # Genesis is z-up; ours is y-up: its (x, y, z) is our (x, z, y)
@@ -132,19 +136,19 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     out = dict(kind="cube", layout=layout, particles=sim.n, grid=list(scene.dims), cells=scene.n_cells,
                dt_sub=dt, substeps=steps * 17, warmup_s=round(time.perf_counter() - tw, 2),
                threads=os.environ.get("TI_NUM_THREADS", "taichi default (all cores)"))
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     _, com_x, traj = run(steps, False)
     fwd = time.perf_counter() - t0
-    out.update(fwd_s=round(fwd, 3), fwd_pss=sim.n * steps * 17 / fwd, com_x_final=float(com_x), failed=traj.failed,
+    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=sim.n * steps * 17 / fwd, com_x_final=float(com_x), failed=traj.failed,
                peak_rss_mb=round(peak_rss_mb(), 1))
     if grad:
-        t1 = time.perf_counter()
+        t1, c1 = time.perf_counter(), time.process_time()
         vv, com_x, _ = run(steps, True)
         tf = time.perf_counter() - t1
         tb = time.perf_counter()
         com_x.backward()
         bwd = time.perf_counter() - tb
-        out.update(fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3), fwdbwd_s=round(tf + bwd, 3),
+        out.update(fwdbwd_cpu_s=round(time.process_time() - c1, 3),fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3), fwdbwd_s=round(tf + bwd, 3),
                    fwdbwd_pss=sim.n * steps * 17 / (tf + bwd), grad_v=[float(g) for g in vv.grad],
                    peak_rss_fwdbwd_mb=round(peak_rss_mb(), 1))
     return out
@@ -183,31 +187,40 @@ def machine() -> dict:
 def table(path: Path) -> str:
     """Markdown tables of a results file."""
     rows = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
-    out = ["| task | profile | particles | grid | fwd s | fwd Mpss | fwd+bwd s | f+b Mpss | bwd/fwd | peak RSS MB (fwd / f+b) |",
-           "|---|---|---:|---|---:|---:|---:|---:|---:|---:|"]
+    out = ["| task | profile | particles | grid | fwd CPU s | fwd Mpss (CPU) | bwd CPU s | bwd/fwd (CPU) | "
+           "fwd+bwd CPU s | fwd / fwd+bwd wall s | peak RSS MB (fwd / f+b) |",
+           "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
-        if r.get("kind") == "task" and "fwdbwd_s" in r:
+        if r.get("kind") == "task" and "bwd_cpu_s" in r:
+            sub = r["particles"] * r["substeps"]
             out.append(f"| {r['task']} | {r['profile']} | {r['particles']:,} | {'x'.join(map(str, r['grid']))} | "
-                       f"{r['fwd_s']:.2f} | {r['fwd_pss'] / 1e6:.2f} | {r['fwdbwd_s']:.2f} | {r['fwdbwd_pss'] / 1e6:.2f} | "
-                       f"{r['bwd_over_fwd']:.2f} | {r['peak_rss_fwd_mb']:.0f} / {r['peak_rss_fwdbwd_mb']:.0f} |")
+                       f"{r['fwd_cpu_s']:.2f} | {sub / r['fwd_cpu_s'] / 1e6:.2f} | {r['bwd_cpu_s']:.2f} | "
+                       f"{r['bwd_cpu_over_fwd_cpu']:.2f} | {r['fwd_cpu_s'] + r['bwd_cpu_s']:.2f} | "
+                       f"{r['fwd_s']:.1f} / {r['fwdbwd_s']:.1f} | {r['peak_rss_fwd_mb']:.0f} / {r['peak_rss_fwdbwd_mb']:.0f} |")
     hz = [r for r in rows if r.get("kind") == "horizon" and "fwdbwd_s" in r]
     if hz:
         out += ["", "| horizon (crawling, quick) | substeps | fwd+bwd s | peak RSS MB |", "|---|---:|---:|---:|"]
         out += [f"| {r['frames']} frames | {r['substeps']} | {r['fwdbwd_s']:.2f} | {r['peak_rss_fwdbwd_mb']:.0f} |" for r in hz]
     peer = [r for r in rows if r.get("kind") in ("cube", "genesis")]
     if peer:
-        out += ["", "| peer scene (2,197-particle cube, 1,700 substeps) | grid | fwd s | fwd Mpss | fwd+bwd s | f+b Mpss |",
-                "|---|---|---:|---:|---:|---:|"]
+        out += ["", "| peer scene (2,197-particle cube, 1,700 substeps) | grid | fwd wall s | fwd CPU s | "
+                "fwd Mpss (wall) | fwd+bwd wall s | fwd+bwd CPU s |", "|---|---|---:|---:|---:|---:|---:|"]
         for r in peer:
             if "error" in r:
-                out.append(f"| {r['kind']} | error: {r['error'].splitlines()[-1][:80]} | | | | |")
+                out.append(f"| {r['kind']} | error: {r['error'].strip().splitlines()[-1][:80]} | | | | | |")
                 continue
-            name = f"ours, {r['layout']} grid" if r["kind"] == "cube" else f"Genesis {r.get('material', '')}/{r.get('model', '')}"
-            grid = "x".join(map(str, r.get("grid", r.get("grid_res", []))))
-            fb = r.get("fwdbwd_s", r.get("fwd_bwd_s"))
-            fbp = r.get("fwdbwd_pss", r["particles"] * r.get("n_substeps", 1700) / fb if fb else None)
-            out.append(f"| {name} | {grid} | {r['fwd_s']:.2f} | {r['particle_substeps_per_s' if r['kind'] == 'genesis' else 'fwd_pss'] / 1e6:.2f} | "
-                       f"{'' if fb is None else f'{fb:.2f}'} | {'' if fbp is None else f'{fbp / 1e6:.2f}'} |")
+            if r["kind"] == "cube":
+                name, grid = f"ours, {r['layout']} grid", "x".join(map(str, r["grid"]))
+                fcpu, fb, fbcpu = r.get("fwd_cpu_s"), r.get("fwdbwd_s"), r.get("fwdbwd_cpu_s")
+                pss = r["fwd_pss"]
+            else:
+                name, grid = f"Genesis {r['material']}/{r['model']}" + (" (grad build)" if r["grad"] else ""), "x".join(map(str, r["grid_res"]))
+                fcpu = r["fwd_s"] * r["fwd_cpu_over_wall"]
+                fb = r.get("fwd_bwd_s")
+                fbcpu = None if fb is None else fcpu + r["bwd_s"] * r["bwd_cpu_over_wall"]
+                pss = r["particle_substeps_per_s"]
+            fmt = lambda v: "" if v is None else f"{v:.2f}"  # noqa: E731
+            out.append(f"| {name} | {grid} | {r['fwd_s']:.2f} | {fmt(fcpu)} | {pss / 1e6:.2f} | {fmt(fb)} | {fmt(fbcpu)} |")
     return "\n".join(out) + "\n"
 
 
@@ -255,10 +268,10 @@ def main() -> None:
                 emit(spawn(["--worker", "task", task, profile, "-", "1"]))
     if "horizon" in a.only:
         for frames in (10, 100):
-            emit({"kind": "horizon", **spawn(["--worker", "task", "crawling", "quick", str(frames), "1"])})
+            emit({**spawn(["--worker", "task", "crawling", "quick", str(frames), "1"]), "kind": "horizon"})
     if "peer" in a.only:
         for layout in ("task", "dense"):
-            emit(spawn(["--worker", "cube", layout, "1", "100"]))
+            emit(spawn(["--worker", "cube", layout, "1" if layout == "task" else "0", "100"]))
         if Path(a.genesis_python).exists():
             emit(genesis(a.genesis_python, grad=False, threads=os.cpu_count() or 1))
             emit(genesis(a.genesis_python, grad=True, threads=os.cpu_count() or 1))
