@@ -203,8 +203,9 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
     return path
 
 
-def render_design_video(design: str | Path, video: str | Path, arch: str | None = None) -> Path:
-    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video."""
+def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
+    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
+    (``frames`` defaults to the recipe's)."""
     import json
 
     from diffusebot_cli.artifacts import read_artifact
@@ -220,5 +221,5 @@ def render_design_video(design: str | Path, video: str | Path, arch: str | None 
     if kind:
         arrays = {k.split("/", 1)[1]: v for k, v in art.data.items() if k.startswith("controller/")}
         controller = from_arrays(str(kind), json.loads(art.attrs.get("controller_config", "{}")), arrays)
-    res = evaluate(RobotSpec.from_data(art.data), recipe, controller, arch=arch)
+    res = evaluate(RobotSpec.from_data(art.data), recipe, controller, frames=frames, arch=arch)
     return write_video(video, renderer_for(res).frames())

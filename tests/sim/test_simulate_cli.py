@@ -70,3 +70,23 @@ def test_simulate_refuses_bad_input_with_exit_code_2(run_cli, tmp_path):
     assert not (tmp_path / "r.h5").exists()
     assert_one_line_error(run_cli("simulate", robot, "--task", "swimming"), "swimming")
     assert_one_line_error(run_cli("simulate", robot, "--arch", "tpu"), "--arch", "tpu")
+
+
+def test_render_design_video_uses_the_stored_controller(tmp_path):
+    import json
+
+    from PIL import Image
+
+    from diffusebot_cli.sim.controllers import SequenceController
+    from diffusebot_cli.sim.render import render_design_video
+
+    robot = robots.quadruped(0.005)
+    ctrl = SequenceController(np.full((100, 4), 0.5))
+    data = {"positions": robot.positions.astype(np.float32), "actuator": robot.actuator,
+            "fibre": robot.fibre.astype(np.float32), "stiffness": robot.stiffness.astype(np.float32)}
+    data.update({f"controller/{k}": v for k, v in ctrl.arrays().items()})
+    design = write_artifact(tmp_path / "design.h5", "design", data, config=recipe_to_dict(load_recipe("crawling")),
+                            attrs={"task": "crawling", "score": 0.0, "controller_kind": "sequence",
+                                   "controller_config": json.dumps(ctrl.config())})
+    out = render_design_video(design, tmp_path / "d.gif", frames=4)
+    assert Image.open(out).n_frames == 5
