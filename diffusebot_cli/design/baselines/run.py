@@ -208,10 +208,8 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
             best_ctrl = copy.deepcopy(controller)
         if progress is not None:
             progress(step, outcome.score)
-        if outcome.loss is None:
-            break  # a failed rollout gives no gradient: this initialisation cannot move on
-        if final:
-            break
+        if final or outcome.loss is None:
+            break  # done, or a failed rollout that gives no gradient to move on with
         design_opt.zero_grad(set_to_none=True)
         if control_opt is not None:
             control_opt.zero_grad(set_to_none=True)
