@@ -38,6 +38,7 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=256, help="points per cloud for generation and metrics")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--ddpm-steps", type=int, default=1024)
+    ap.add_argument("--speed-threads", type=int, default=2, help="threads for the timing runs")
     ap.add_argument("--skip", default="", help="comma list of parts to skip: sets,fidelity,speed,sheet")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -66,13 +67,15 @@ def main() -> None:
         log("sheet and loss curve written")
 
     if "speed" not in skip:
-        torch.set_num_threads(torch.get_num_interop_threads() if args.threads <= 0 else args.threads)
+        torch.set_num_threads(args.speed_threads)
         cond = torch.from_numpy(embed_prompts(["a four-legged animal"])[0])
-        sp = {"threads": torch.get_num_threads()}
-        for pts in sorted({args.points, meta.get("sample_points", args.points)}):
-            sp[f"ddim64_n8_p{pts}_s"] = time_sampler(model, cond, 8, 64, "ddim", pts)
-        sp[f"ddpm{args.ddpm_steps}_n8_p{args.points}_s"] = time_sampler(model, cond, 8, args.ddpm_steps, "ddpm",
-                                                                       args.points)
+        sp = {"threads": torch.get_num_threads(), "points": args.points}
+        sp["ddim64_n8"] = time_sampler(model, cond, 8, 64, "ddim", args.points)
+        # the full ancestral sampler is 1024 steps; its cost is linear in steps, so a run of
+        # --ddpm-steps on the full schedule's step cost is scaled up (stated as such in the docs)
+        d = time_sampler(model, cond, 8, args.ddpm_steps, "ddpm", args.points)
+        sp[f"ddpm{args.ddpm_steps}_n8"] = d
+        sp["ddpm1024_n8_extrapolated"] = {k: v * 1024 / args.ddpm_steps for k, v in d.items()}
         res["speed"] = sp
         save()
         log(f"speed {sp}")

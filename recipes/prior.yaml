@@ -7,7 +7,7 @@ train:
   model: {width: 128, layers: 4, heads: 4}
   points: 256
   batch_size: 32
-  lr: 7.0e-4
+  lr: 1.0e-3
   min_lr_frac: 0.1
   weight_decay: 0.01
   warmup_steps: 200
@@ -21,7 +21,7 @@ profiles:
   full:
     # the shipped prior: stops at whichever of the two budgets runs out first
     max_steps: 20000
-    max_minutes: 100
+    max_minutes: 68
   quick:
     # a smoke run in about a minute (tests, CI)
     corpus: {per_family: 10, points: 256}

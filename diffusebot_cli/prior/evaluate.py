@@ -82,16 +82,13 @@ def fidelity(gen: torch.Tensor, gen_family: np.ndarray, ref: torch.Tensor, ref_f
     return {"overall": float(hit.mean()), "per_family": per, "nearest": nearest}
 
 
-def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_points: int,
-                 repeats: int = 1) -> float:
-    """Median wall-clock seconds to draw ``n`` samples."""
-    times = []
-    for r in range(repeats):
-        g = torch.Generator().manual_seed(r)
-        t0 = time.perf_counter()
-        sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points)
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_points: int) -> dict:
+    """Wall-clock and process CPU seconds to draw ``n`` samples (CPU time is the honest figure on a
+    shared machine: wall time includes waiting for other processes)."""
+    g = torch.Generator().manual_seed(0)
+    w0, c0 = time.perf_counter(), time.process_time()
+    sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points)
+    return {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0}
 
 
 def plot_loss(log_path: Path, out: Path) -> Path:

@@ -9,8 +9,9 @@ import numpy as np
 
 
 def save_sheet(path: Path, points: np.ndarray, titles: Sequence[str] = (), cols: int | None = None,
-               size: float = 2.4, elev: float = 20.0, azim: float = -60.0) -> Path:
-    """Scatter each (P, 3) cloud of ``points`` (S, P, 3) in its own 3D panel, y drawn upward."""
+               size: float = 2.4, elev: float = 20.0, azim: float = -60.0, extent: float = 1.1) -> Path:
+    """Scatter each (P, 3) cloud of ``points`` (S, P, 3) in its own 3D panel, y drawn upward, all
+    panels on the same cube [-extent, extent]^3."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,9 +23,9 @@ def save_sheet(path: Path, points: np.ndarray, titles: Sequence[str] = (), cols:
     fig = plt.figure(figsize=(size * cols, size * rows))
     for i, p in enumerate(np.asarray(points)):
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
-        ax.scatter(p[:, 0], p[:, 2], p[:, 1], s=1.5, c=p[:, 1], cmap="viridis", vmin=-0.5, vmax=0.5)
+        ax.scatter(p[:, 0], p[:, 2], p[:, 1], s=1.5, c=p[:, 1], cmap="viridis", vmin=-extent, vmax=extent)
         for lim in (ax.set_xlim, ax.set_ylim, ax.set_zlim):
-            lim(-0.55, 0.55)
+            lim(-extent, extent)
         ax.set_box_aspect((1, 1, 1))
         ax.view_init(elev, azim)
         ax.set_axis_off()

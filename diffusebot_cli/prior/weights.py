@@ -23,6 +23,7 @@ def save_weights(path: Path, state_dict: dict, meta: dict) -> Path:
     tmp = path.with_name(path.name + ".tmp")
     save_file({k: v.detach().float().contiguous() for k, v in state_dict.items()}, str(tmp),
               metadata={"diffusebot": json.dumps(meta)})
+    tmp.chmod(0o644)  # a package data file: readable by every user of the install
     tmp.replace(path)
     return path
 

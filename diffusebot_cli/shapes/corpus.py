@@ -12,6 +12,11 @@ from .families import FAMILIES
 from .primitives import union_surface
 
 HELD_OUT_EVERY = 10  # every 10th index of every family is held out for evaluation
+# Longest side of the normalised frame: shapes fill [-1, 1] on their longest axis.  Measured: with
+# the longest side 1 (coordinate std ~0.25 against unit noise) x0_hat barely improved between
+# steps 250 and 1000 of training; doubling the signal scale (4x the SNR at every t) is the
+# input scaling that Chen (2023) recommends for low-dimensional data.
+EXTENT = 2.0
 
 
 @dataclass(frozen=True)
@@ -23,9 +28,9 @@ class Shape:
 
 
 def normalise(points: np.ndarray) -> np.ndarray:
-    """Centre the bounding box at the origin and scale its longest side to 1 (y stays up)."""
+    """Centre the bounding box at the origin and scale its longest side to ``EXTENT`` (y stays up)."""
     lo, hi = points.min(0), points.max(0)
-    return ((points - (lo + hi) / 2) / float(np.max(hi - lo))).astype(np.float32)
+    return ((points - (lo + hi) / 2) * (EXTENT / float(np.max(hi - lo)))).astype(np.float32)
 
 
 def _seed(family: str, index: int, seed: int) -> int:
@@ -84,7 +89,7 @@ def load_or_build(path: Path, n_per_family: int, n_points: int, split: str, seed
                   progress=None) -> dict[str, np.ndarray]:
     """``build_corpus`` cached as an ``.npz`` keyed by its arguments."""
     path = Path(path)
-    key = f"{n_per_family}-{n_points}-{split}-{seed}-{len(FAMILIES)}"
+    key = f"{n_per_family}-{n_points}-{split}-{seed}-{len(FAMILIES)}-{EXTENT}"
     if path.exists():
         with np.load(path, allow_pickle=False) as z:
             if str(z["key"]) == key:

@@ -17,7 +17,7 @@ def test_shape_is_deterministic_normalised_and_captioned(family):
     assert np.array_equal(a.points, b.points) and a.caption == b.caption and a.caption.strip()
     assert a.points.shape == (256, 3) and a.points.dtype == np.float32
     ext = a.points.max(0) - a.points.min(0)
-    assert np.isclose(ext.max(), 1.0, atol=1e-5)
+    assert np.isclose(ext.max(), 2.0, atol=1e-5)  # the frame [-1, 1]
     np.testing.assert_allclose((a.points.max(0) + a.points.min(0)) / 2, 0, atol=1e-5)
     assert not np.array_equal(a.points, make_shape(family, 4, 256).points)
 
@@ -32,9 +32,9 @@ def test_held_out_split_is_disjoint():
 def test_legged_shapes_stand_on_legs():
     # the lowest 10% of a quadruped is four separate feet, not a body: few points near the centre
     pts = make_shape("quadruped", 0, 2048).points
-    low = pts[pts[:, 1] < pts[:, 1].min() + 0.05]
+    low = pts[pts[:, 1] < pts[:, 1].min() + 0.1]
     assert len(low) > 20
-    assert np.mean(np.abs(low[:, 0]) < 0.1) < 0.2
+    assert np.mean(np.abs(low[:, 0]) < 0.2) < 0.2
 
 
 @pytest.mark.parametrize("prim,area", [
