@@ -9,7 +9,6 @@ import torch
 
 from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.baselines.run import Outcome, run_baseline, write_baseline
-from diffusebot_cli.design.design_file import read_controller
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
 from tests.design.baselines.test_representations import TINY
@@ -105,9 +104,8 @@ def test_written_design_round_trips(recipe, tmp_path):
     assert art.attrs["score"] == pytest.approx(res.score)
     assert list(art.attrs["init_scores"]) == pytest.approx(res.init_scores)
     np.testing.assert_array_equal(art.data["positions"], res.robot.positions)
-    ctrl = read_controller(art)
     for name, arr in res.controller.arrays().items():
-        np.testing.assert_allclose(ctrl.arrays()[name], arr)
+        np.testing.assert_allclose(art.data[f"controller/{name}"], arr)
 
 
 def test_passive_task_has_no_controller_and_no_groups():
