@@ -132,7 +132,7 @@ def robotize_command(
 def simulate_command(
     robot: Annotated[Path, typer.Argument(help="robot.h5 (or design.h5) to simulate")],
     task: Annotated[str | None, typer.Option("--task", help="task to run (default: the robot's own task)")] = None,
-    controller: Annotated[Path | None, typer.Option("--controller", help="controller JSON (default: the task's prescribed one)")] = None,
+    controller: Annotated[Path | None, typer.Option("--controller", help="controller JSON (default: a design's own, else the task's prescribed one)")] = None,
     frames: Annotated[int | None, typer.Option("--frames", help="frames to simulate (default: the recipe's sim.frames)")] = None,
     arch: Annotated[str | None, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda (default: the recipe's)")] = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="rollout artifact to write (.h5)")] = Path("rollout.h5"),

@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from diffusebot_cli.artifacts import Artifact, write_artifact
-from diffusebot_cli.errors import ArtifactError
+from diffusebot_cli.artifacts import write_artifact
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.robotize.robot import Robot
-from diffusebot_cli.sim.controllers import Controller, from_arrays
+from diffusebot_cli.sim.controllers import Controller
 
 
 def write_design(
@@ -45,16 +44,3 @@ def write_design(
     for name, arr in (history or {}).items():
         data[f"history/{name}"] = np.asarray(arr, dtype=np.int32 if name == "t" else np.float32)
     return write_artifact(path, "design", data, config=recipe_to_dict(recipe), seed=seed, parents=parents, attrs=root)
-
-
-def read_controller(art: Artifact) -> Controller | None:
-    """The controller stored in a design artifact, or None when it has none."""
-    kind = art.attrs.get("controller_kind")
-    if kind is None:
-        return None
-    arrays = {k.split("/", 1)[1]: v for k, v in art.data.items() if k.startswith("controller/")}
-    try:
-        config = json.loads(art.attrs.get("controller_config", "{}"))
-    except json.JSONDecodeError:
-        raise ArtifactError(f"{art.path}: malformed controller_config attribute") from None
-    return from_arrays(kind, config, arrays)

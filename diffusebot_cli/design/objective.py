@@ -20,6 +20,7 @@ from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.robot import Robot
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
+from diffusebot_cli.sim.simulate import evaluate
 from diffusebot_cli.sim.tasks import RobotSpec, get_task
 
 
@@ -49,12 +50,10 @@ class TaskEvaluator:
 
     def __call__(self, points: np.ndarray) -> EvalResult:
         robot = robotize_points(points, self.recipe, where="sample")
-        episode = self.task.build(robot_spec(robot), self.recipe, arch=self.arch)
-        with torch.no_grad():
-            traj = episode.run()
-            if traj.failed:
-                return EvalResult(score=self.worst_score, failed=True, message=traj.failure)
-            return EvalResult(score=self.task.metric(traj, episode), loss=float(self.task.loss(traj, episode)))
+        result = evaluate(robot_spec(robot), self.recipe, arch=self.arch)
+        if result.failed:
+            return EvalResult(score=self.worst_score, failed=True, message=result.trajectory.failure)
+        return EvalResult(score=result.metric, loss=result.loss)
 
 
 def evaluator_factory(recipe: Recipe, arch: str = "cpu") -> TaskEvaluatorFactory:

@@ -85,8 +85,7 @@ def controller_table(solid: Artifact, rollout: str | os.PathLike | None = None) 
     solid : the robot or design artifact being exported.
     rollout : optional rollout artifact whose recorded ``actuation`` is used instead.
     """
-    from diffusebot_cli.design.design_file import read_controller
-    from diffusebot_cli.sim.controllers import prescribed_controller
+    from diffusebot_cli.sim.controllers import controller_from_artifact, prescribed_controller
 
     if rollout is not None:
         run = read_artifact(rollout, "rollout")
@@ -94,7 +93,7 @@ def controller_table(solid: Artifact, rollout: str | os.PathLike | None = None) 
         return _table(run.data["actuation"], recipe.sim.dt * recipe.sim.substeps, f"rollout {rollout}", recipe)
     recipe = _recipe_of(solid)
     if solid.kind == "design":
-        controller = read_controller(solid)
+        controller = controller_from_artifact(solid)
         if controller is not None:
             return _table_from_controller(controller, recipe, f"design {solid.path}")
     n_act = int(solid.data["actuator"].max()) + 1

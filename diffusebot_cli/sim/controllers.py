@@ -180,3 +180,17 @@ def prescribed_controller(setup: Any, n_act: int, frames: int) -> Controller | N
                 raise DiffusebotError(f"setup.controller.segments[{i}]: values must have {n_act} entries")
         return SequenceController.from_segments(c.segments, n_act, frames)
     raise DiffusebotError(f"setup.controller.kind: unknown kind {c.kind!r}")
+
+
+def controller_from_artifact(art: Any) -> Controller | None:
+    """The controller a design artifact stores (``controller/*`` datasets, ``controller_kind`` and
+    ``controller_config`` attributes), or None when it stores none."""
+    kind = art.attrs.get("controller_kind")
+    if kind is None:
+        return None
+    arrays = {k.split("/", 1)[1]: v for k, v in art.data.items() if k.startswith("controller/")}
+    try:
+        config = json.loads(art.attrs.get("controller_config", "{}"))
+    except json.JSONDecodeError:
+        raise DiffusebotError(f"{art.path}: malformed controller_config attribute") from None
+    return from_arrays(str(kind), config, arrays)

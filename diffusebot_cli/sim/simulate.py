@@ -16,7 +16,7 @@ import torch
 from diffusebot_cli.artifacts import read_artifact, write_artifact
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
-from diffusebot_cli.sim.controllers import Controller, load_controller
+from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
 from diffusebot_cli.sim.mpm import Trajectory
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
@@ -57,8 +57,9 @@ def evaluate(
         return SimResult(ep, traj, task.metric(traj, ep), float(task.loss(traj, ep)))
 
 
-def load_robot(path: str | Path, recipe: Recipe) -> RobotSpec:
-    """Read a robot (or design) artifact and check it was built on the recipe's particle lattice."""
+def load_robot(path: str | Path, recipe: Recipe) -> tuple[RobotSpec, Controller | None]:
+    """Read a robot (or design) artifact, checked against the recipe's particle lattice, and the
+    controller a design stores (None for a robot)."""
     art = read_artifact(path, ("robot", "design"))
     stored = (art.config or {}).get("sim") or {}
     if stored.get("dx") and stored.get("particles_per_cell"):
@@ -68,7 +69,7 @@ def load_robot(path: str | Path, recipe: Recipe) -> RobotSpec:
                 f"{path}: robot was built at particle spacing {built:g} but the recipe simulates at "
                 f"{spacing_of(recipe):g}; robotize it again with the same --profile"
             )
-    return RobotSpec.from_data(art.data)
+    return RobotSpec.from_data(art.data), controller_from_artifact(art)
 
 
 def simulate_file(
@@ -80,11 +81,12 @@ def simulate_file(
     on_frame: Callable[[int], None] | None = None,
 ) -> SimResult:
     """What ``diffusebot simulate`` runs: load, simulate, score."""
-    robot = load_robot(robot_path, recipe)
-    controller = load_controller(controller_path) if controller_path else None
+    robot, stored = load_robot(robot_path, recipe)
+    # --controller wins; a design's own (co-optimised) controller comes next; else the prescribed one
+    controller = load_controller(controller_path) if controller_path else stored
     if controller is not None and controller.n_act != max(robot.n_act, 1):
         raise DiffusebotError(
-            f"{controller_path}: controller drives {controller.n_act} actuators, the robot has {robot.n_act}"
+            f"{controller_path or robot_path}: controller drives {controller.n_act} actuators, the robot has {robot.n_act}"
         )
     return evaluate(robot, recipe, controller, frames, arch, on_frame)
 
