@@ -1,7 +1,7 @@
 """``diffusebot table``: the paper's Tables 1, 2 and 5, measured, cached cell by cell.
 
 A table is rows x tasks; a *cell* is the list of scores one method gets on one task. Each cell is
-computed by a row function and cached as JSON in the run folder (``cells/<table>/<row>/<task>.json``)
+computed by a row function and cached as JSON in the run folder (``cells/table_1/eo_cd/<task>.json``)
 the moment it finishes, so a killed run continues where it stopped. The output is Markdown
 (mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table.
 """
@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import math
+import re
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,9 +36,13 @@ class TableSpec:
     tasks: tuple[str, ...]
 
 
+def _slug(text: str) -> str:
+    """``EO + CD`` -> ``eo_cd``: a file-name-safe form of a table or row name."""
+    return re.sub(r"[^a-z0-9]+", "_", text.lower()).strip("_")
+
+
 def _cell_path(folder: Path, table: str, row: str, task: str) -> Path:
-    safe = "".join(ch if ch.isalnum() else "_" for ch in row.lower()).strip("_")
-    return folder / "cells" / table / safe / f"{task}.json"
+    return folder / "cells" / _slug(table) / _slug(row) / f"{task}.json"
 
 
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], list[float]]:
@@ -120,7 +125,7 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], list[float]], path: 
 def write_table(spec: TableSpec, folder: Path) -> dict[str, Path]:
     """Compute (or load) every cell and write ``<name>.md``, ``<name>.csv`` and ``<name>.png`` into ``folder``."""
     cells = compute_table(spec, folder)
-    slug = spec.name.lower().replace(" ", "")
+    slug = _slug(spec.name).replace("_", "")
     outputs = {"md": folder / f"{slug}.md", "csv": folder / f"{slug}.csv", "png": folder / f"{slug}.png"}
     for kind, text in (("md", to_markdown(spec, cells)), ("csv", to_csv(spec, cells))):
         with atomic_path(outputs[kind]) as tmp:

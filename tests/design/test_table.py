@@ -32,7 +32,7 @@ def test_markdown_csv_png_structure(tmp_path):
 def test_resume_uses_cached_cells(tmp_path):
     calls = []
     write_table(spec(calls), tmp_path)
-    (tmp_path / "cells" / "Table 1" / "eo" / "landing.json").unlink()  # as if killed before this cell
+    (tmp_path / "cells" / "table_1" / "eo" / "landing.json").unlink()  # as if killed before this cell
     again = []
     out = write_table(spec(again), tmp_path)
     assert again == [(1.0, "landing")]
