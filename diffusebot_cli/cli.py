@@ -25,9 +25,7 @@ OPTIONS = {"seed": 0, "debug": False}
 
 RecipeOpt = Annotated[Path | None, typer.Option("--recipe", help="recipe YAML file (default: recipes/<task>.yaml)")]
 ProfileOpt = Annotated[str, typer.Option("--profile", help="recipe profile: quick (CPU-sized) or paper")]
-SetOpt = Annotated[
-    list[str] | None, typer.Option("--set", help="override a recipe key, e.g. --set codesign.mcmc_steps=3")
-]
+SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a recipe key, e.g. --set codesign.mcmc_steps=3")]
 
 
 def _version(value: bool) -> None:
@@ -132,7 +130,10 @@ def robotize_command(
 def simulate_command(
     robot: Annotated[Path, typer.Argument(help="robot.h5 (or design.h5) to simulate")],
     task: Annotated[str | None, typer.Option("--task", help="task to run (default: the robot's own task)")] = None,
-    controller: Annotated[Path | None, typer.Option("--controller", help="controller JSON (default: a design's own, else the task's prescribed one)")] = None,
+    controller: Annotated[
+        Path | None,
+        typer.Option("--controller", help="controller JSON (default: a design's own, else the task's prescribed one)"),
+    ] = None,
     frames: Annotated[int | None, typer.Option("--frames", help="frames to simulate (default: the recipe's sim.frames)")] = None,
     arch: Annotated[str | None, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda (default: the recipe's)")] = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="rollout artifact to write (.h5)")] = Path("rollout.h5"),
@@ -202,13 +203,25 @@ def generate_command(
         raise DiffusebotError(f"--sampler must be ddim or ddpm, got '{sampler}'")
     seed = OPTIONS["seed"] if seed is None else seed
     with console.progress("sampling", total=steps) as bar:
-        result = generate_samples(prompt, n=n, seed=seed, steps=steps, method=sampler, guidance=guidance,
-                                  embedding=embedding, task=task, feedback=feedback,
-                                  feedback_scale=feedback_scale, weights=weights, n_points=points,
-                                  on_step=bar.advance)
+        result = generate_samples(
+            prompt,
+            n=n,
+            seed=seed,
+            steps=steps,
+            method=sampler,
+            guidance=guidance,
+            embedding=embedding,
+            task=task,
+            feedback=feedback,
+            feedback_scale=feedback_scale,
+            weights=weights,
+            n_points=points,
+            on_step=bar.advance,
+        )
     path = write_generated(result, output, seed=seed, ply_dir=ply, png=png)
-    console.status(f"wrote {path}: {result.points.shape[0]} samples x {result.points.shape[1]} points "
-                   f"with {result.attrs['model']}")
+    console.status(
+        f"wrote {path}: {result.points.shape[0]} samples x {result.points.shape[1]} points with {result.attrs['model']}"
+    )
 
 
 @app.command("train-prior")
@@ -240,9 +253,7 @@ def train_prior_command(
 
 
 WorkersOpt = Annotated[int, typer.Option("--workers", help="local worker processes for simulation (0: in-process)")]
-RayAddressOpt = Annotated[
-    str | None, typer.Option("--ray-address", help="evaluate on a Ray cluster: auto or HOST:PORT")
-]
+RayAddressOpt = Annotated[str | None, typer.Option("--ray-address", help="evaluate on a Ray cluster: auto or HOST:PORT")]
 RayOpt = Annotated[bool, typer.Option("--ray", help="start a local Ray cluster for evaluation")]
 
 
@@ -254,7 +265,9 @@ def _ray_address(address: str | None, local: bool) -> str | None:
 def embed_opt_command(
     task: Annotated[str, typer.Option("--task", help="task to optimise the embedding for")],
     output: Annotated[Path | None, typer.Option("--output", "-o", help="embedding.h5 (default runs/embed-opt/<task>/)")] = None,
-    mode: Annotated[str, typer.Option("--mode", help="embedding (train c), finetune (train the prior), text (no training)")] = "embedding",
+    mode: Annotated[
+        str, typer.Option("--mode", help="embedding (train c), finetune (train the prior), text (no training)")
+    ] = "embedding",
     prompt: Annotated[str, typer.Option("--prompt", help="text condition of --mode text (starting c otherwise)")] = "",
     resume: Annotated[bool, typer.Option("--resume", help="continue the run at --output from its last epoch")] = False,
     workers: WorkersOpt = 0,
@@ -269,25 +282,39 @@ def embed_opt_command(
 
     loaded = load_task_recipe(task, recipe, profile, sets)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
-    state = embed_opt_for_task(loaded, out, mode=mode, prompt=prompt, seed=OPTIONS["seed"], resume=resume,
-                               workers=workers, ray_address=_ray_address(ray_address, ray))
+    state = embed_opt_for_task(
+        loaded,
+        out,
+        mode=mode,
+        prompt=prompt,
+        seed=OPTIONS["seed"],
+        resume=resume,
+        workers=workers,
+        ray_address=_ray_address(ray_address, ray),
+    )
     h = state.history
-    console.status(f"wrote {out} after {state.epochs_done} epochs: mean score {h['mean_score'][0]:.4f} -> "
-                   f"{h['mean_score'][-1]:.4f}, best {max(h['max_score']):.4f}")
+    console.status(
+        f"wrote {out} after {state.epochs_done} epochs: mean score {h['mean_score'][0]:.4f} -> "
+        f"{h['mean_score'][-1]:.4f}, best {max(h['max_score']):.4f}"
+    )
 
 
 @app.command("codesign")
 def codesign_command(
     task: Annotated[str, typer.Option("--task", help="task to co-design a robot for")],
     output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write")] = Path("design.h5"),
-    embedding: Annotated[str | None, typer.Option("--embedding", help="embedding .h5/.npy, or 'null'; default: the shipped one")] = None,
+    embedding: Annotated[
+        str | None, typer.Option("--embedding", help="embedding .h5/.npy, or 'null'; default: the shipped one")
+    ] = None,
     feedback: Annotated[str | None, typer.Option("--feedback", help="human text feedback composed with the embedding")] = None,
     feedback_scale: Annotated[float, typer.Option("--feedback-scale", help="guidance scale of --feedback")] = 1.0,
     n: Annotated[int, typer.Option("--n", help="co-designed samples; the best is written")] = 1,
     post_hoc: Annotated[bool, typer.Option("--post-hoc", help="ablation: the same simulator steps after sampling")] = False,
     t_max: Annotated[int | None, typer.Option("--t-max", help="override codesign.t_max (Fig. 6 sweep)")] = None,
     video: Annotated[Path | None, typer.Option("--video", help="render the final rollout (.mp4 or .gif)")] = None,
-    evolution_png: Annotated[Path | None, typer.Option("--evolution-png", help="strip of the design across diffusion time")] = None,
+    evolution_png: Annotated[
+        Path | None, typer.Option("--evolution-png", help="strip of the design across diffusion time")
+    ] = None,
     workers: WorkersOpt = 0,
     ray_address: RayAddressOpt = None,
     ray: RayOpt = False,
@@ -301,9 +328,18 @@ def codesign_command(
     overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     loaded = load_task_recipe(task, recipe, profile, overrides)
     cond, extra, parents = codesign_conditions(loaded, embedding, feedback, feedback_scale)
-    best, outcomes = codesign_for_task(loaded, output, cond=cond, extra=extra, n=n, seed=OPTIONS["seed"],
-                                       post_hoc=post_hoc, workers=workers, ray_address=_ray_address(ray_address, ray),
-                                       parents=parents)
+    best, outcomes = codesign_for_task(
+        loaded,
+        output,
+        cond=cond,
+        extra=extra,
+        n=n,
+        seed=OPTIONS["seed"],
+        post_hoc=post_hoc,
+        workers=workers,
+        ray_address=_ray_address(ray_address, ray),
+        parents=parents,
+    )
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
     console.status(f"wrote {output}: best score {best.score:.4f} (seed {best.seed}; samples: {scores})")
     if evolution_png is not None:
@@ -320,7 +356,9 @@ def codesign_command(
 def baseline_command(
     method: Annotated[str, typer.Option("--method", help="particle, voxel, implicit, cppn or diffaqua")],
     task: Annotated[str, typer.Option("--task", help="task to design a robot for")],
-    inits: Annotated[int | None, typer.Option("--inits", help="random initialisations, best kept (default: baseline.inits)")] = None,
+    inits: Annotated[
+        int | None, typer.Option("--inits", help="random initialisations, best kept (default: baseline.inits)")
+    ] = None,
     arch: Annotated[str, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda")] = "auto",
     output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write (.h5)")] = Path("design.h5"),
     recipe: RecipeOpt = None,
@@ -337,14 +375,17 @@ def baseline_command(
     n = loaded.baseline.inits if inits is None else inits
     steps = baseline_steps(loaded)
     with console.progress(f"{method} on {loaded.task}", total=n * (steps + 1)) as bar:
+
         def report(i: int, step: int, score: float) -> None:
             bar.advance()
             bar.update(description=f"{method} on {loaded.task}: init {i + 1}/{n} step {step}/{steps} score {score:.4f}")
 
         result = run_baseline(method, loaded, seed=OPTIONS["seed"], inits=n, progress=report, arch=arch)
     write_baseline(output, result, loaded, seed=OPTIONS["seed"])
-    console.status(f"wrote {output}: {method} score {result.score:.4f} (best of {n}: "
-                   f"{', '.join(f'{s:.4f}' for s in result.init_scores)}), {len(result.robot.positions)} particles")
+    console.status(
+        f"wrote {output}: {method} score {result.score:.4f} (best of {n}: "
+        f"{', '.join(f'{s:.4f}' for s in result.init_scores)}), {len(result.robot.positions)} particles"
+    )
 
 
 @app.command("table")
@@ -369,8 +410,9 @@ def table_command(
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     for task in task_list:
         recipe_path(task)  # an unknown task stops here, before hours of work
-    run = TableRun(output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers,
-                   ray_address=_ray_address(ray_address, ray))
+    run = TableRun(
+        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_ray_address(ray_address, ray)
+    )
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list)
     for name, paths in written.items():
         console.out_console.print(paths["md"].read_text())
@@ -400,9 +442,20 @@ def export_command(
     from diffusebot_cli.export.api import ExportOptions, export_design
 
     opts = ExportOptions(
-        meshes=[p for p in (stl, obj, ply) if p is not None], size_mm=size_mm, scale=scale, assembly=assembly,
-        actuators=actuators, controller=controller, rollout=rollout, lattice=lattice, spacing_mm=spacing_mm,
-        beam_mm=beam_mm, shell_mm=shell_mm, from_particles=from_particles, png=png, seed=OPTIONS["seed"],
+        meshes=[p for p in (stl, obj, ply) if p is not None],
+        size_mm=size_mm,
+        scale=scale,
+        assembly=assembly,
+        actuators=actuators,
+        controller=controller,
+        rollout=rollout,
+        lattice=lattice,
+        spacing_mm=spacing_mm,
+        beam_mm=beam_mm,
+        shell_mm=shell_mm,
+        from_particles=from_particles,
+        png=png,
+        seed=OPTIONS["seed"],
     )
     for path, what in export_design(design, opts):
         console.status(f"wrote {path}: {what}")

@@ -143,7 +143,10 @@ class SimConfig:
     density: float = _f(1e3, "mass density")
     object_youngs_modulus: float = _f(2e5, "Young's modulus of task objects (gripped cube, moved box)")
     object_density: float = _f(2e3, "mass density of task objects (E/rho as the robot's: same stable dt)")
-    actuation_strength: float = _f(3e4, "muscle stress scale s in s * a(t) * F d d^T F^T (kept below the shear modulus so |a| <= 1 cannot stretch a fibre without bound)")
+    actuation_strength: float = _f(
+        3e4,
+        "muscle stress scale s in s * a(t) * F d d^T F^T (kept below the shear modulus so |a| <= 1 cannot stretch a fibre without bound)",
+    )
     friction: float = _f(0.5, "Coulomb friction coefficient of ground and colliders")
     gravity: float = _f(-9.8, "gravity along y")
     dtype: str = _f("float32", "float32 or float64")
@@ -163,7 +166,9 @@ class RobotizeConfig:
     kernel_alpha: float = _f(20.0, "alpha of the Gaussian kernel gradient map")
     normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
     dpsr_sigma: float = _f(2.0, "DPSR Gaussian smoothing width, grid cells (SAP's sig)")
-    outlier_z: float = _f(15.0, "points whose mean k-NN distance has a robust z-score above this are strays, left out (0: keep all)")
+    outlier_z: float = _f(
+        15.0, "points whose mean k-NN distance has a robust z-score above this are strays, left out (0: keep all)"
+    )
 
 
 @dataclass
@@ -412,8 +417,11 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.baseline.inits >= 1, "baseline.inits must be at least 1"),
         (recipe.baseline.steps >= 0, "baseline.steps must not be negative"),
         (0.0 < recipe.baseline.threshold < 1.0, "baseline.threshold must lie in (0, 1)"),
-        (len(recipe.baseline.stiffness_range) == 2 and 0 < recipe.baseline.stiffness_range[0] <= recipe.baseline.stiffness_range[1],
-         "baseline.stiffness_range must be [low, high] with 0 < low <= high"),
+        (
+            len(recipe.baseline.stiffness_range) == 2
+            and 0 < recipe.baseline.stiffness_range[0] <= recipe.baseline.stiffness_range[1],
+            "baseline.stiffness_range must be [low, high] with 0 < low <= high",
+        ),
         (recipe.baseline.voxel_particles >= 1, "baseline.voxel_particles must be at least 1"),
     ]
     for ok, message in rules:

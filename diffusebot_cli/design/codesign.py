@@ -95,8 +95,7 @@ def codesign_times(cfg: CodesignConfig) -> list[int]:
 class _DesignStepper:
     """The K Langevin steps of Eq. 6 and the controller updates of Eq. 7 at one diffusion time."""
 
-    def __init__(self, cfg: CodesignConfig, objective: Objective, robotize: Robotizer, alpha: float,
-                 noise: torch.Generator):
+    def __init__(self, cfg: CodesignConfig, objective: Objective, robotize: Robotizer, alpha: float, noise: torch.Generator):
         self.cfg, self.objective, self.robotize, self.alpha, self.noise = cfg, objective, robotize, alpha, noise
         params = objective.controller_parameters()
         self.control_opt = torch.optim.Adam(params, lr=cfg.gamma) if params and cfg.gamma > 0 else None
@@ -208,9 +207,18 @@ def run_codesign(
     steps = recipe.prior.steps
     with console.progress(f"co-design {recipe.task}", steps) as bar:
         shown["bar"] = bar
-        out = sample(model, cond, n=1, steps=steps, method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
-                     extra=extra, generator=torch.Generator().manual_seed(seed), hook=hook if use_hook else None,
-                     on_step=bar.advance)
+        out = sample(
+            model,
+            cond,
+            n=1,
+            steps=steps,
+            method=recipe.prior.sampler,
+            guidance=recipe.prior.guidance_scale,
+            extra=extra,
+            generator=torch.Generator().manual_seed(seed),
+            hook=hook if use_hook else None,
+            on_step=bar.advance,
+        )
     x0 = out.x0
     if post_hoc and active:
         # The same simulator budget after sampling: the co-design steps run on the final sample (t = 0),
@@ -222,8 +230,7 @@ def run_codesign(
                 x = design_steps(0, x, step_t=t)
                 bar.advance()
         x0 = x[..., :3]
-    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations,
-                          skipped=skipped)
+    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations, skipped=skipped)
 
 
 # --- the task-level run: best of n co-designed samples, controller fine-tuning, the design file ----
@@ -292,15 +299,13 @@ class CodesignWorker:
         cond = None if self.cond is None else torch.from_numpy(self.cond)
         extra = [(torch.from_numpy(c), s) for c, s in self.extra]
         try:
-            result = run_codesign(recipe, self.model, cond, objective, robotize, seed=seed, extra=extra,
-                                  post_hoc=self.post_hoc)
+            result = run_codesign(recipe, self.model, cond, objective, robotize, seed=seed, extra=extra, post_hoc=self.post_hoc)
             robot = robotize(result.x0)
             score = finetune_controller(objective, robot, recipe.codesign.finetune_steps, recipe.codesign.gamma)
         except DiffusebotError as exc:
             return CodesignOutcome(seed, self.worst_score, None, {}, [], 0, failed=True, message=str(exc))
         state = {} if objective.controller is None else objective.controller.arrays()
-        return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations,
-                               skipped=len(result.skipped))
+        return CodesignOutcome(seed, float(score), robot, state, result.history, result.simulations, skipped=len(result.skipped))
 
 
 def codesign_conditions(
@@ -360,11 +365,13 @@ def codesign_for_task(
     check_codesign(recipe.codesign)
     if n < 1:
         raise DiffusebotError(f"--n must be at least 1, got {n}")
-    factory = functools.partial(CodesignWorker, recipe_to_dict(recipe), cond,
-                                [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc, arch)
+    factory = functools.partial(
+        CodesignWorker, recipe_to_dict(recipe), cond, [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc, arch
+    )
     seeds = [seed + i for i in range(n)]
-    outcomes = evaluate_all(factory, seeds, workers=workers, ray_address=ray_address,
-                            description=f"co-design {recipe.task}: samples")
+    outcomes = evaluate_all(
+        factory, seeds, workers=workers, ray_address=ray_address, description=f"co-design {recipe.task}: samples"
+    )
     valid = [o for o in outcomes if isinstance(o, CodesignOutcome) and not o.failed]
     if not valid:
         reasons = "; ".join(getattr(o, "message", "") for o in outcomes)[:300]
@@ -382,10 +389,23 @@ def codesign_for_task(
             "x0_hat": np.stack([h.x0_hat for h in best.history]),
         }
     all_scores = np.array([getattr(o, "score", math.nan) for o in outcomes], np.float64)
-    write_design(out, best.robot, controller, best.score, recipe, method="diffusebot-codesign" if not post_hoc
-                 else "diffusebot-posthoc", seed=best.seed, history=history, parents=parents,
-                 attrs={"sample_scores": all_scores, "sample_seeds": np.array(seeds), "simulations": best.simulations,
-                        "skipped_steps": best.skipped})
+    write_design(
+        out,
+        best.robot,
+        controller,
+        best.score,
+        recipe,
+        method="diffusebot-codesign" if not post_hoc else "diffusebot-posthoc",
+        seed=best.seed,
+        history=history,
+        parents=parents,
+        attrs={
+            "sample_scores": all_scores,
+            "sample_seeds": np.array(seeds),
+            "simulations": best.simulations,
+            "skipped_steps": best.skipped,
+        },
+    )
     return best, list(outcomes)
 
 

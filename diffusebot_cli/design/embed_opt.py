@@ -86,7 +86,11 @@ def save_state(path: Path, state: EmbedOptState, recipe: Recipe, *, seed: int, m
             data[f"history/{name}"] = np.asarray(values, np.float32)
     data.update(state.optimizer)
     return write_artifact(
-        path, "embedding", data, config=recipe_to_dict(recipe), seed=seed,
+        path,
+        "embedding",
+        data,
+        config=recipe_to_dict(recipe),
+        seed=seed,
         attrs={"task": recipe.task, "mode": mode, "prompt": prompt, "epochs_done": state.epochs_done},
     )
 
@@ -175,24 +179,49 @@ def run_embed_opt(
             started = time.perf_counter()
             model.eval()
             # Algorithm 1: generate x0 ~ p(x0 | c) with classifier-free guidance (Eq. 3).
-            x0 = sample(
-                model, c.detach(), n=cfg.samples_per_epoch, steps=recipe.prior.steps, method=recipe.prior.sampler,
-                guidance=recipe.prior.guidance_scale, generator=epoch_generator(seed, epoch, 0),
-            ).x0.numpy().astype(np.float32)
+            x0 = (
+                sample(
+                    model,
+                    c.detach(),
+                    n=cfg.samples_per_epoch,
+                    steps=recipe.prior.steps,
+                    method=recipe.prior.sampler,
+                    guidance=recipe.prior.guidance_scale,
+                    generator=epoch_generator(seed, epoch, 0),
+                )
+                .x0.numpy()
+                .astype(np.float32)
+            )
             # Evaluate with physics-based simulation, then D <- Filter(D u {x0, l}).
-            results = evaluate_all(evaluator_factory, list(x0), workers=workers, ray_address=ray_address,
-                                   description=f"epoch {epoch + 1}: simulating")
+            results = evaluate_all(
+                evaluator_factory,
+                list(x0),
+                workers=workers,
+                ray_address=ray_address,
+                description=f"epoch {epoch + 1}: simulating",
+            )
             scores = np.array([r.score for r in results], np.float32)
             state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
             loss_value = float("nan")
             if opt is not None and len(state.buffer) >= cfg.min_buffer_size:
-                loss_value = _train(model, c, opt, state.buffer, cfg.batch_size, cfg.train_iters_per_epoch,
-                                    schedule, epoch_generator(seed, epoch, 1))
+                loss_value = _train(
+                    model,
+                    c,
+                    opt,
+                    state.buffer,
+                    cfg.batch_size,
+                    cfg.train_iters_per_epoch,
+                    schedule,
+                    epoch_generator(seed, epoch, 1),
+                )
             top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]
             row = {
-                "mean_score": float(scores.mean()), "max_score": float(scores.max()),
-                "topk_mean_score": float(top.mean()), "failed": float(sum(r.failed for r in results)),
-                "loss": loss_value, "wall_s": time.perf_counter() - started,
+                "mean_score": float(scores.mean()),
+                "max_score": float(scores.max()),
+                "topk_mean_score": float(top.mean()),
+                "failed": float(sum(r.failed for r in results)),
+                "loss": loss_value,
+                "wall_s": time.perf_counter() - started,
             }
             for name in HISTORY_COLUMNS:
                 state.history[name].append(row[name])
@@ -209,8 +238,14 @@ def run_embed_opt(
 
 
 def _train(
-    model: torch.nn.Module, c: torch.Tensor, opt: torch.optim.Adam, buffer: Buffer, batch_size: int, iters: int,
-    schedule: Schedule, gen: torch.Generator,
+    model: torch.nn.Module,
+    c: torch.Tensor,
+    opt: torch.optim.Adam,
+    buffer: Buffer,
+    batch_size: int,
+    iters: int,
+    schedule: Schedule,
+    gen: torch.Generator,
 ) -> float:
     """``iters`` Adam steps of Eq. 5 on batches drawn from the buffer; returns the mean loss."""
     losses = []
@@ -300,8 +335,17 @@ def embed_opt_for_task(
     with atomic_path(out.with_name("config.yaml")) as tmp:
         tmp.write_text(yaml.safe_dump(recipe_to_dict(recipe), sort_keys=False))
     state = run_embed_opt(
-        recipe, out, evaluator_factory(recipe, arch), model=model, seed=seed, mode=mode,
-        prompt_embedding=prompt_embedding, prompt=prompt, resume=resume, workers=workers, ray_address=ray_address,
+        recipe,
+        out,
+        evaluator_factory(recipe, arch),
+        model=model,
+        seed=seed,
+        mode=mode,
+        prompt_embedding=prompt_embedding,
+        prompt=prompt,
+        resume=resume,
+        workers=workers,
+        ray_address=ray_address,
     )
     save_learning_curve(state, out.with_suffix(".png"), f"embedding optimisation: {recipe.task} ({mode})")
     return state

@@ -109,7 +109,7 @@ class TaskObjective:
             base = torch.from_numpy(episode.sim.initial_state()[:, 0:3]).to(dtype)
             offset = torch.as_tensor(episode.offset, dtype=dtype)
             # the designed particles follow the sample; other bodies (objects, base, a mirrored finger) stay put
-            x0 = torch.cat([solid.to(dtype) + offset, base[episode.n_robot:]])
+            x0 = torch.cat([solid.to(dtype) + offset, base[episode.n_robot :]])
         return episode, episode.run(x0=x0, controller=self.controller)
 
     def __call__(self, robot: Robot, solid: torch.Tensor) -> tuple[torch.Tensor, float]:

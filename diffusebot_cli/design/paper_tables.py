@@ -51,8 +51,9 @@ class TableRun:
             state, _ = load_state(out, recipe, mode=mode)
             if state.epochs_done >= recipe.embed_opt.epochs:
                 return out
-        embed_opt_for_task(recipe, out, mode=mode, seed=self.seed, resume=out.exists(), workers=self.workers,
-                           ray_address=self.ray_address)
+        embed_opt_for_task(
+            recipe, out, mode=mode, seed=self.seed, resume=out.exists(), workers=self.workers, ray_address=self.ray_address
+        )
         return out
 
     def sample_scores(self, task: str, cond: np.ndarray | None, weights: Path | None = None) -> list[float]:
@@ -61,13 +62,26 @@ class TableRun:
         model, _ = load_prior(weights or recipe.prior.weights or None)
         c = None if cond is None else torch.from_numpy(np.asarray(cond, np.float32))
         points = [
-            sample(model, c, n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
-                   guidance=recipe.prior.guidance_scale, generator=torch.Generator().manual_seed(self.seed + i)).x0[0]
+            sample(
+                model,
+                c,
+                n=1,
+                steps=recipe.prior.steps,
+                method=recipe.prior.sampler,
+                guidance=recipe.prior.guidance_scale,
+                generator=torch.Generator().manual_seed(self.seed + i),
+            )
+            .x0[0]
             .numpy()
             for i in range(self.n)
         ]
-        results = evaluate_all(evaluator_factory(recipe), points, workers=self.workers, ray_address=self.ray_address,
-                               description=f"{task}: scoring samples")
+        results = evaluate_all(
+            evaluator_factory(recipe),
+            points,
+            workers=self.workers,
+            ray_address=self.ray_address,
+            description=f"{task}: scoring samples",
+        )
         return [r.score for r in results]
 
     def optimised(self, task: str) -> np.ndarray:
@@ -78,8 +92,9 @@ class TableRun:
     def codesign_scores(self, task: str) -> list[float]:
         recipe = self.recipe(task)
         out = self.folder / "codesign" / f"{task}.h5"
-        _, outcomes = codesign_for_task(recipe, out, cond=self.optimised(task), n=self.n, seed=self.seed,
-                                        workers=self.workers, ray_address=self.ray_address)
+        _, outcomes = codesign_for_task(
+            recipe, out, cond=self.optimised(task), n=self.n, seed=self.seed, workers=self.workers, ray_address=self.ray_address
+        )
         return [o.score for o in outcomes]
 
 

@@ -74,8 +74,12 @@ def _stats(scores: Sequence[float]) -> tuple[float, float, int]:
 def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> str:
     """The table as Markdown: mean +- std (n) per cell, the best mean per task in bold."""
     best = {task: max(_stats(cells[(label, task)])[0] for label, _ in spec.rows) for task in spec.tasks}
-    lines = [f"**{spec.name}**: {spec.caption}", "", "| method | " + " | ".join(spec.tasks) + " |",
-             "|---|" + "---|" * len(spec.tasks)]
+    lines = [
+        f"**{spec.name}**: {spec.caption}",
+        "",
+        "| method | " + " | ".join(spec.tasks) + " |",
+        "|---|" + "---|" * len(spec.tasks),
+    ]
     for label, _ in spec.rows:
         parts = []
         for task in spec.tasks:

@@ -79,7 +79,7 @@ class SequenceController(Controller):
         return self.values[min(frame, self.values.shape[0] - 1)]
 
     @staticmethod
-    def from_segments(segments: list, n_act: int, frames: int) -> "SequenceController":
+    def from_segments(segments: list, n_act: int, frames: int) -> SequenceController:
         """Linear ramps ``start_values -> end_values`` over ``[start_frame, end_frame)``, zero elsewhere."""
         table = np.zeros((frames, n_act))
         for seg in segments:

@@ -21,9 +21,9 @@ import contextlib
 import io
 import math
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 import torch
@@ -161,7 +161,7 @@ class Scene:
         ground_y: float = 0.0,
         pad: int = 3,
         **kw,
-    ) -> "Scene":
+    ) -> Scene:
         """A grid box covering ``[lower, upper]`` plus ``pad`` wall cells, ground on a node."""
         lower = np.asarray(lower, dtype=np.float64)
         upper = np.asarray(upper, dtype=np.float64)
@@ -205,7 +205,7 @@ class Particles:
         return int(self.actuator.max()) + 1 if self.n and self.actuator.max() >= 0 else 0
 
     @staticmethod
-    def concat(parts: Sequence["Particles"]) -> "Particles":
+    def concat(parts: Sequence[Particles]) -> Particles:
         return Particles(**{k: np.concatenate([getattr(p, k) for p in parts]) for k in _PARTICLE_FIELDS})
 
     @staticmethod
@@ -219,7 +219,7 @@ class Particles:
         actuator: np.ndarray | None = None,
         fibre: np.ndarray | None = None,
         glued: np.ndarray | None = None,
-    ) -> "Particles":
+    ) -> Particles:
         """Particles of one body on a lattice of ``spacing`` (volume ``spacing**3`` each)."""
         n = len(x)
         mu, lam = lame(np.broadcast_to(E, (n,)), nu)

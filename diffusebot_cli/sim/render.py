@@ -9,8 +9,8 @@ particles dark grey, objects orange. Output: PNG (Pillow), GIF (Pillow), MP4 (im
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import Iterator, Sequence
 
 import numpy as np
 from PIL import Image, ImageDraw

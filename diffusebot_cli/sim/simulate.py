@@ -6,9 +6,9 @@ and loss of the prescribed (or a given) controller's rollout.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch

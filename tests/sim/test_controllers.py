@@ -9,7 +9,12 @@ import torch
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.sim.controllers import (
-    MLPController, SequenceController, SineController, from_arrays, load_controller, prescribed_controller,
+    MLPController,
+    SequenceController,
+    SineController,
+    from_arrays,
+    load_controller,
+    prescribed_controller,
 )
 
 

@@ -1,7 +1,6 @@
 """Physical validation of the MLS-MPM solver against analytic references (float32, in process)."""
 
 import numpy as np
-import pytest
 import torch
 
 from diffusebot_cli.sim.lattice import particle_lattice

@@ -41,7 +41,7 @@ class RobotSpec:
             raise DiffusebotError("robot: positions is empty")
 
     @staticmethod
-    def from_data(data: dict[str, np.ndarray]) -> "RobotSpec":
+    def from_data(data: dict[str, np.ndarray]) -> RobotSpec:
         return RobotSpec(data["positions"], data["actuator"], data["fibre"], data["stiffness"])
 
     @property

@@ -3,12 +3,19 @@ centre of mass (appendix). Actuators: 4 k-means groups over x-z, fibres along gr
 
 from __future__ import annotations
 
-import numpy as np
 import torch
 
 from diffusebot_cli.sim.tasks.base import (
-    Episode, RobotSpec, Task, com, default_controller, frame_positions, make_scene, on_ground,
-    robot_particles, sim_for,
+    Episode,
+    RobotSpec,
+    Task,
+    com,
+    default_controller,
+    frame_positions,
+    make_scene,
+    on_ground,
+    robot_particles,
+    sim_for,
 )
 
 TRAVEL = 0.15  # grid room on each side of the start for the robot to crawl into

@@ -9,8 +9,16 @@ import torch
 
 from diffusebot_cli.sim.mpm import Box
 from diffusebot_cli.sim.tasks.base import (
-    Episode, RobotSpec, Task, com, default_controller, frame_positions, make_scene, on_ground,
-    robot_particles, sim_for,
+    Episode,
+    RobotSpec,
+    Task,
+    com,
+    default_controller,
+    frame_positions,
+    make_scene,
+    on_ground,
+    robot_particles,
+    sim_for,
 )
 
 

@@ -13,7 +13,15 @@ import torch
 
 from diffusebot_cli.sim.mpm import Box
 from diffusebot_cli.sim.tasks.base import (
-    Episode, RobotSpec, Task, com, frame_positions, make_scene, robot_particles, sim_for, spacing_of,
+    Episode,
+    RobotSpec,
+    Task,
+    com,
+    frame_positions,
+    make_scene,
+    robot_particles,
+    sim_for,
+    spacing_of,
 )
 
 

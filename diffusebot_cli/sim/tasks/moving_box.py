@@ -11,8 +11,18 @@ import torch
 
 from diffusebot_cli.sim.mpm import Particles
 from diffusebot_cli.sim.tasks.base import (
-    Episode, RobotSpec, Task, com, cube_particles, default_controller, frame_positions, make_scene,
-    on_ground, robot_particles, sim_for, spacing_of,
+    Episode,
+    RobotSpec,
+    Task,
+    com,
+    cube_particles,
+    default_controller,
+    frame_positions,
+    make_scene,
+    on_ground,
+    robot_particles,
+    sim_for,
+    spacing_of,
 )
 from diffusebot_cli.sim.tasks.hurdling import order_groups_by
 
