@@ -54,7 +54,7 @@ def test_bad_input_messages(tmp_path):
         (dict(prompt="a ball", task="crawling"), "got --prompt, --task"),
         (dict(embedding=tmp_path / "junk.h5"), "junk.h5"),
         (dict(embedding=tmp_path / "none.h5"), "none.h5: no such embedding file"),
-        (dict(task="crawling"), "embed-opt --task crawling"),
+        (dict(task="swimming"), "embed-opt --task swimming"),
         (dict(prompt="a ball", steps=0), "--steps must be in 1..1024"),
         (dict(prompt="a ball", n=0), "--n must be at least 1"),
         (dict(prompt="a ball", feedback=""), "--feedback is empty"),
@@ -63,3 +63,11 @@ def test_bad_input_messages(tmp_path):
     for kwargs, fragment in cases:
         with pytest.raises(DiffusebotError, match=re.escape(fragment)):
             generate_samples(**kwargs)
+
+
+def test_every_task_has_a_shipped_embedding():
+    from diffusebot_cli.recipes import TASKS
+
+    for task in TASKS:
+        out = generate_samples(task=task, n=1, steps=2)
+        assert out.points.shape[0] == 1 and np.all(np.isfinite(out.points))
