@@ -1,3 +1,5 @@
 from diffusebot_cli.cli import main
 
-main()
+# Guarded: worker processes started with "spawn" (design/evaluate.py) re-import the main module.
+if __name__ == "__main__":
+    main()
