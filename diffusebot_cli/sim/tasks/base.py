@@ -183,3 +183,14 @@ def com(x: torch.Tensor, mask: np.ndarray) -> torch.Tensor:
 
 def frame_positions(traj: Trajectory, frame: int) -> torch.Tensor:
     return traj.states[frame][:, 0:3]
+
+
+def order_groups_by(robot: RobotSpec, axis: int, descending: bool) -> RobotSpec:
+    """Relabel actuator groups so group 0 has the largest (or smallest) centroid along ``axis``."""
+    ids = robot.actuator
+    cent = [robot.positions[ids == g, axis].mean() if (ids == g).any() else 0.0 for g in range(robot.n_act)]
+    order = np.argsort(cent)[::-1] if descending else np.argsort(cent)
+    remap = np.full(robot.n_act + 1, -1, np.int32)
+    remap[order] = np.arange(len(order))
+    new = np.where(ids >= 0, remap[np.maximum(ids, 0)], -1).astype(np.int32)
+    return RobotSpec(robot.positions, new, robot.fibre, robot.stiffness)

@@ -23,11 +23,11 @@ from diffusebot_cli.sim.tasks.base import (
     default_controller,
     frame_positions,
     make_scene,
+    order_groups_by,
     robot_particles,
     sim_for,
     spacing_of,
 )
-from diffusebot_cli.sim.tasks.hurdling import order_groups_by
 
 
 class Gripping(Task):

@@ -17,21 +17,10 @@ from diffusebot_cli.sim.tasks.base import (
     frame_positions,
     make_scene,
     on_ground,
+    order_groups_by,
     robot_particles,
     sim_for,
 )
-
-
-def order_groups_by(robot: RobotSpec, axis: int, descending: bool) -> RobotSpec:
-    """Relabel actuator groups so group 0 has the largest (or smallest) centroid along ``axis``."""
-    ids = robot.actuator
-    groups = [g for g in range(robot.n_act)]
-    cent = [robot.positions[ids == g, axis].mean() if (ids == g).any() else 0.0 for g in groups]
-    order = np.argsort(cent)[::-1] if descending else np.argsort(cent)
-    remap = np.full(robot.n_act + 1, -1, np.int32)
-    remap[order] = np.arange(len(order))
-    new = np.where(ids >= 0, remap[np.maximum(ids, 0)], -1).astype(np.int32)
-    return RobotSpec(robot.positions, new, robot.fibre, robot.stiffness)
 
 
 class Hurdling(Task):

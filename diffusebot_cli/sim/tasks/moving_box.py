@@ -20,11 +20,11 @@ from diffusebot_cli.sim.tasks.base import (
     frame_positions,
     make_scene,
     on_ground,
+    order_groups_by,
     robot_particles,
     sim_for,
     spacing_of,
 )
-from diffusebot_cli.sim.tasks.hurdling import order_groups_by
 
 
 class MovingBox(Task):
