@@ -68,7 +68,8 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
     with torch.no_grad():
         traj = ep.run()
     fwd = time.perf_counter() - t0
-    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd, metric=t.metric(traj, ep),
+    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd,
+               metric=t.metric(traj, ep),
                failed=traj.failed, peak_rss_fwd_mb=round(peak_rss_mb(), 1))
     if grad:
         x0 = torch.from_numpy(ep.sim.initial_state()[:, 0:3]).requires_grad_(True)
@@ -139,7 +140,8 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     t0, c0 = time.perf_counter(), time.process_time()
     _, com_x, traj = run(steps, False)
     fwd = time.perf_counter() - t0
-    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=sim.n * steps * 17 / fwd, com_x_final=float(com_x), failed=traj.failed,
+    out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=sim.n * steps * 17 / fwd,
+               com_x_final=float(com_x), failed=traj.failed,
                peak_rss_mb=round(peak_rss_mb(), 1))
     if grad:
         t1, c1 = time.perf_counter(), time.process_time()
@@ -148,7 +150,8 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
         tb = time.perf_counter()
         com_x.backward()
         bwd = time.perf_counter() - tb
-        out.update(fwdbwd_cpu_s=round(time.process_time() - c1, 3),fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3), fwdbwd_s=round(tf + bwd, 3),
+        out.update(fwdbwd_cpu_s=round(time.process_time() - c1, 3), fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3),
+                   fwdbwd_s=round(tf + bwd, 3),
                    fwdbwd_pss=sim.n * steps * 17 / (tf + bwd), grad_v=[float(g) for g in vv.grad],
                    peak_rss_fwdbwd_mb=round(peak_rss_mb(), 1))
     return out
@@ -188,15 +191,16 @@ def table(path: Path) -> str:
     """Markdown tables of a results file."""
     rows = [json.loads(ln) for ln in path.read_text().splitlines() if ln.strip()]
     out = ["| task | profile | particles | grid | fwd CPU s | fwd Mpss (CPU) | bwd CPU s | bwd/fwd (CPU) | "
-           "fwd+bwd CPU s | fwd / fwd+bwd wall s | peak RSS MB (fwd / f+b) |",
-           "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|"]
+           "fwd+bwd CPU s | fwd / fwd+bwd wall s | bwd/fwd (wall) | peak RSS MB (fwd / f+b) |",
+           "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         if r.get("kind") == "task" and "bwd_cpu_s" in r:
             sub = r["particles"] * r["substeps"]
             out.append(f"| {r['task']} | {r['profile']} | {r['particles']:,} | {'x'.join(map(str, r['grid']))} | "
                        f"{r['fwd_cpu_s']:.2f} | {sub / r['fwd_cpu_s'] / 1e6:.2f} | {r['bwd_cpu_s']:.2f} | "
                        f"{r['bwd_cpu_over_fwd_cpu']:.2f} | {r['fwd_cpu_s'] + r['bwd_cpu_s']:.2f} | "
-                       f"{r['fwd_s']:.1f} / {r['fwdbwd_s']:.1f} | {r['peak_rss_fwd_mb']:.0f} / {r['peak_rss_fwdbwd_mb']:.0f} |")
+                       f"{r['fwd_s']:.1f} / {r['fwdbwd_s']:.1f} | {r['bwd_over_fwd']:.2f} | "
+                       f"{r['peak_rss_fwd_mb']:.0f} / {r['peak_rss_fwdbwd_mb']:.0f} |")
     hz = [r for r in rows if r.get("kind") == "horizon" and "fwdbwd_s" in r]
     if hz:
         out += ["", "| horizon (crawling, quick) | substeps | fwd+bwd s | peak RSS MB |", "|---|---:|---:|---:|"]
@@ -214,7 +218,8 @@ def table(path: Path) -> str:
                 fcpu, fb, fbcpu = r.get("fwd_cpu_s"), r.get("fwdbwd_s"), r.get("fwdbwd_cpu_s")
                 pss = r["fwd_pss"]
             else:
-                name, grid = f"Genesis {r['material']}/{r['model']}" + (" (grad build)" if r["grad"] else ""), "x".join(map(str, r["grid_res"]))
+                name = f"Genesis {r['material']}/{r['model']}" + (" (grad build)" if r["grad"] else "")
+                grid = "x".join(map(str, r["grid_res"]))
                 fcpu = r["fwd_s"] * r["fwd_cpu_over_wall"]
                 fb = r.get("fwd_bwd_s")
                 fbcpu = None if fb is None else fcpu + r["bwd_s"] * r["bwd_cpu_over_wall"]

@@ -27,6 +27,12 @@ def _weights(fx):
 
 
 @ti.func
+def _weight_grads(fx):
+    # d/dfx of each of the three weights above
+    return [fx - 1.5, -2.0 * (fx - 1.0), fx - 0.5]
+
+
+@ti.func
 def _coulomb(v, n, mu):
     """Project a grid velocity against a contact normal with Coulomb friction (SoftZoo's rule)."""
     vn = v.dot(n)
@@ -61,6 +67,8 @@ class Kernels:
         self.lam = ti.field(float, shape=n_cap, needs_grad=True)
         # weight of each actuator group in a particle's muscle (one-hot for a robotized robot)
         self.act_w = ti.Vector.field(N_ACT, float, shape=n_cap, needs_grad=True)
+        # d loss / d a_p(t) of each particle over a frame's substeps (see ``stress_adjoint``)
+        self.act_dot = ti.field(float, shape=n_cap)
         self.glued = ti.field(ti.i32, shape=n_cap)
         self.fibre = ti.Vector.field(3, float, shape=n_cap)
         # scene constants
@@ -171,6 +179,7 @@ class Kernels:
             self.mu.grad[p] = 0.0
             self.lam.grad[p] = 0.0
             self.act_w.grad[p] = ti.Vector.zero(float, N_ACT)
+            self.act_dot[p] = 0.0
 
     # ---------------------------------------------------------------- one substep
     @ti.kernel
@@ -217,14 +226,14 @@ class Kernels:
             dx = self.dx[None]
             base, fx = self._base(self.x[s, p])
             w = _weights(fx)
-            mv = self.mass[p] * self.v[s, p]
             aff = self.affine[s, p]
+            # m v + A dpos_i with dpos_i = (offset_i - fx) dx, split so the per-node part
+            # A offset_i (integer offsets known at compile time) is only additions
+            mv = self.mass[p] * self.v[s, p] - dx * (aff @ fx)
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
-                off = ti.Vector([i, j, k])
-                dpos = (ti.cast(off, float) - fx) * dx
                 weight = w[i][0] * w[j][1] * w[k][2]
                 idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
-                self.grid_v_in[s, idx] += weight * (mv + aff @ dpos)
+                self.grid_v_in[s, idx] += weight * (mv + dx * (aff @ ti.Vector([i, j, k], float)))
                 self.grid_m[s, idx] += weight * self.mass[p]
 
     @ti.kernel
@@ -287,16 +296,16 @@ class Kernels:
             base, fx = self._base(self.x[s, p])
             w = _weights(fx)
             new_v = ti.Vector.zero(float, 3)
-            new_C = ti.Matrix.zero(float, 3, 3)
+            v_off = ti.Matrix.zero(float, 3, 3)  # sum_i w_i v_i offset_i^T
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
-                off = ti.Vector([i, j, k])
-                dpos = ti.cast(off, float) - fx
                 weight = w[i][0] * w[j][1] * w[k][2]
                 idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
-                gv = self.grid_v_out[s, idx]
-                new_v += weight * gv
-                # APIC affine velocity: C = 4/dx^2 sum w v (x_i - x_p)^T (Hu et al. 2018 Eq. 17)
-                new_C += 4.0 * inv_dx * weight * gv.outer_product(dpos)
+                wv = weight * self.grid_v_out[s, idx]
+                new_v += wv
+                v_off += wv.outer_product(ti.Vector([i, j, k], float))
+            # APIC affine velocity: C = 4/dx^2 sum w v_i (x_i - x_p)^T (Hu et al. 2018 Eq. 17), with
+            # x_i - x_p = (offset_i - fx) dx
+            new_C = 4.0 * inv_dx * (v_off - new_v.outer_product(fx))
             if self.glued[p] != 0:
                 new_v = ti.Vector.zero(float, 3)
                 new_C = ti.Matrix.zero(float, 3, 3)
@@ -304,3 +313,122 @@ class Kernels:
             self.C[s + 1, p] = new_C
             self.x[s + 1, p] = self.x[s, p] + dt * new_v
             self.F[s + 1, p] = (ti.Matrix.identity(float, 3) + dt * new_C) @ self.F[s, p]
+
+    # ---------------------------------------------------------------- hand-written adjoints
+    # Taichi's autodiff of ``stress``, ``p2g`` and ``g2p`` cost 12x, 2x and 4.3x their forward
+    # kernels here (the 16 actuation gradients are float-atomic reductions over every particle,
+    # the generated p2g adjoint is serial like p2g, and the gather adjoint keeps its intermediates
+    # on a stack), so these reverse kernels are written out; ``tests/sim/test_adjoints.py``
+    # compares them with Taichi's. Like the generated ones they accumulate (+=) into the input
+    # gradients; only ``grid_op`` keeps Taichi's autodiff. In the parallel ones each particle's
+    # gradient is written as ``g = g + ...``: one thread owns particle p, and ``+=`` on a field
+    # would compile to a float compare-and-swap loop.
+
+    @ti.kernel
+    def stress_adjoint(self, s: ti.i32, n: ti.i32):
+        for p in range(n):
+            inv_dx = 1.0 / self.dx[None]
+            F = self.F[s, p]
+            det = F.determinant()
+            J = ti.max(det, 1e-6)
+            I = ti.Matrix.identity(float, 3)
+            g_aff = self.affine.grad[s, p]
+            self.C.grad[s, p] = self.C.grad[s, p] + self.mass[p] * g_aff
+            self.mass.grad[p] = self.mass.grad[p] + (g_aff * self.C[s, p]).sum()
+            g = (-self.dt[None] * self.p_vol[None] * 4.0 * inv_dx * inv_dx) * g_aff  # d loss / d tau
+            g_sym = g + g.transpose()
+            a = 0.0
+            for j in ti.static(range(N_ACT)):
+                a += self.act_w[p][j] * self.act[j]
+            d = self.fibre[p]
+            Fd = F @ d
+            self.mu.grad[p] = self.mu.grad[p] + (g * (F @ F.transpose() - I)).sum()
+            self.lam.grad[p] = self.lam.grad[p] + g.trace() * ti.log(J)
+            # d tau / d a = s (Fd)(Fd)^T; summed over the substeps, reduced over particles per frame
+            self.act_dot[p] = self.act_dot[p] + self.strength[None] * Fd.dot(g @ Fd)
+            # d/dF: mu (G + G^T) F, lambda tr(G) F^-T (d log J / dF), s a ((G + G^T) F d) d^T
+            g_F = self.mu[p] * (g_sym @ F) + (self.strength[None] * a) * (g_sym @ Fd).outer_product(d)
+            if det > 1e-6:
+                g_F += (self.lam[p] * g.trace()) * F.inverse().transpose()
+            self.F.grad[s, p] = self.F.grad[s, p] + g_F
+
+    @ti.kernel
+    def reduce_act_grad(self, n: ti.i32):
+        # a_p = sum_j w_pj a_j: d/da_j = sum_p w_pj act_dot_p, d/dw_pj = act_dot_p a_j
+        ti.loop_config(serialize=True)
+        for p in range(n):
+            for j in ti.static(range(N_ACT)):
+                self.act.grad[j] += self.act_w[p][j] * self.act_dot[p]
+                self.act_w.grad[p][j] += self.act_dot[p] * self.act[j]
+
+    @ti.kernel
+    def p2g_adjoint(self, s: ti.i32, n: ti.i32):
+        ti.loop_config(serialize=True)
+        for p in range(n):
+            dims = self.dims[None]
+            dx = self.dx[None]
+            base, fx = self._base(self.x[s, p])
+            w = _weights(fx)
+            dw = _weight_grads(fx)
+            m = self.mass[p]
+            v = self.v[s, p]
+            aff = self.affine[s, p]
+            mv = m * v - dx * (aff @ fx)  # as in p2g
+            g_mv = ti.Vector.zero(float, 3)  # sum_i w_i G_i, G_i = d loss / d grid_v_in_i
+            g_m = 0.0
+            g_fx = ti.Vector.zero(float, 3)
+            g_off = ti.Matrix.zero(float, 3, 3)  # sum_i w_i G_i offset_i^T
+            for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
+                off = ti.Vector([i, j, k], float)
+                weight = w[i][0] * w[j][1] * w[k][2]
+                idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                g_node = self.grid_v_in.grad[s, idx]
+                g_mass = self.grid_m.grad[s, idx]
+                # grid_v_in_i += w_i (m v + A dpos_i), grid_m_i += w_i m
+                g_mv += weight * g_node
+                g_off += weight * g_node.outer_product(off)
+                g_m += weight * g_mass
+                grad_w = ti.Vector([dw[i][0] * w[j][1] * w[k][2], w[i][0] * dw[j][1] * w[k][2],
+                                    w[i][0] * w[j][1] * dw[k][2]])
+                g_fx += (g_node.dot(mv + dx * (aff @ off)) + g_mass * m) * grad_w  # through the weight
+            g_aff = dx * (g_off - g_mv.outer_product(fx))  # sum_i w_i G_i dpos_i^T
+            self.v.grad[s, p] = self.v.grad[s, p] + m * g_mv
+            self.affine.grad[s, p] = self.affine.grad[s, p] + g_aff
+            self.mass.grad[p] = self.mass.grad[p] + g_mv.dot(v) + g_m
+            # through dpos_i = (offset_i - fx) dx: sum_i -dx w_i A^T G_i = -dx A^T g_mv
+            g_fx -= dx * (aff.transpose() @ g_mv)
+            self.x.grad[s, p] = self.x.grad[s, p] + g_fx / dx
+
+    @ti.kernel
+    def g2p_adjoint(self, s: ti.i32, n: ti.i32):
+        ti.loop_config(serialize=True)  # scatters into the grid gradients, as p2g does (see g2p)
+        for p in range(n):
+            dims = self.dims[None]
+            dt = self.dt[None]
+            inv_dx = 1.0 / self.dx[None]
+            base, fx = self._base(self.x[s, p])
+            w = _weights(fx)
+            dw = _weight_grads(fx)
+            g_x1 = self.x.grad[s + 1, p]
+            g_F1 = self.F.grad[s + 1, p]
+            # x' = x + dt v', F' = (I + dt C') F; C[s + 1] is C' (zero for glued particles)
+            self.x.grad[s, p] += g_x1
+            self.F.grad[s, p] += (ti.Matrix.identity(float, 3) + dt * self.C[s + 1, p]).transpose() @ g_F1
+            if self.glued[p] == 0:
+                g_v = self.v.grad[s + 1, p] + dt * g_x1
+                g_C = self.C.grad[s + 1, p] + dt * (g_F1 @ self.F[s, p].transpose())
+                g_fx = ti.Vector.zero(float, 3)
+                # v' = sum w v_i, C' = 4/dx sum w v_i dpos_i^T: d/dv_i = w (g_v + 4/dx G_C dpos_i),
+                # dpos_i = offset_i - fx
+                g_v0 = g_v - 4.0 * inv_dx * (g_C @ fx)
+                for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
+                    weight = w[i][0] * w[j][1] * w[k][2]
+                    idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                    g_node = g_v0 + 4.0 * inv_dx * (g_C @ ti.Vector([i, j, k], float))
+                    self.grid_v_out.grad[s, idx] += weight * g_node
+                    grad_w = ti.Vector([dw[i][0] * w[j][1] * w[k][2], w[i][0] * dw[j][1] * w[k][2],
+                                        w[i][0] * w[j][1] * dw[k][2]])
+                    g_fx += self.grid_v_out[s, idx].dot(g_node) * grad_w  # through the weight
+                # through dpos_i: sum_i -4/dx w_i G_C^T v_i = -4/dx G_C^T v'
+                g_fx -= 4.0 * inv_dx * (g_C.transpose() @ self.v[s + 1, p])
+                self.x.grad[s, p] += inv_dx * g_fx

@@ -2,10 +2,11 @@
 
 Taichi picks its float type once per process, so the float64 checks live in this script and
 ``test_gradients.py`` runs it with ``python -m tests.sim.f64_gradcheck`` and reads one JSON line.
-Scene: a small elastic block with two actuator groups resting on the ground (friction on),
-3 frames x 17 substeps. Loss: a random linear functional of the final positions plus the
-x-coordinate of the centre of mass, so every particle and every direction matters. The material
-checks perturb every particle's mass, mu, lambda or actuator-group weight along a random direction.
+Scene: a small elastic block with two actuator groups, random fibre directions and its left
+face glued, resting on the ground (friction on), 3 frames x 17 substeps. Loss: a random linear
+functional of the final positions plus the x-coordinate of the centre of mass, so every particle
+and every direction matters. The material checks perturb every particle's mass, mu, lambda or
+actuator-group weight along a random direction.
 """
 
 from __future__ import annotations
@@ -31,8 +32,13 @@ def main() -> None:
     scene = Scene.around([0, 0, 0], [0.12, 0.06, 0.09], dx, dt=2e-4, substeps=17, friction=0.5,
                          actuation_strength=1.5e4, spacing=h)
     act = (x[:, 0] > x[:, 0].mean()).astype(np.int32)
-    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=act))
     rng = np.random.default_rng(0)
+    # oblique fibres and a glued left face (as a gripper's base) exercise every adjoint branch
+    fibre = rng.normal(size=x.shape)
+    fibre /= np.linalg.norm(fibre, axis=1, keepdims=True)
+    glued = x[:, 0] < x[:, 0].min() + 0.5 * h
+    block = dict(actuator=act, fibre=fibre, glued=glued)
+    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, **block))
     w = torch.tensor(rng.normal(size=x.shape))
 
     def loss(x0, v0, ctrl):
@@ -77,7 +83,7 @@ def main() -> None:
         out["controller_phase"] = [float(sine.phase.grad[0, 1]), central(with_phase)]
         # per-particle material (mass, mu, lambda, actuator-group weights), the design baselines'
         # gradient: a fresh simulation of the same block with perturbed, non-one-hot material
-        msim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=act))
+        msim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, **block))
         p = msim.particles
         groups = np.column_stack([act == 0, act == 1]).astype(np.float64) * 0.5 + 0.25
         base = np.column_stack([p.mass, p.mu, p.lam, groups]) * rng.uniform(0.8, 1.2, size=(len(x), 5))

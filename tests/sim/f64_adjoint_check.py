@@ -1,0 +1,63 @@
+"""The hand-written reverse kernels against Taichi's autodiff of the same forward kernels, float64.
+
+Run as its own process (``python -m tests.sim.f64_adjoint_check``; Taichi picks its float type once
+per process) by ``test_adjoints.py``. One frame of the gradient-check block (oblique fibres, a glued
+face, two actuator groups, moving) is recomputed, a random output gradient is pulled back through
+its 17 substeps once with ``g2p_adjoint / p2g_adjoint / stress_adjoint`` and once with
+``g2p.grad / p2g.grad / stress.grad``, and the largest relative differences are printed as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, init_taichi
+
+
+def main() -> None:
+    init_taichi("cpu", "f64")
+    dx = 0.01
+    h = dx / 2
+    x = particle_lattice([0.0, 0.0, 0.0], [0.03, 0.03, 0.03], h) + [0.05, 0.5 * h, 0.03]
+    scene = Scene.around([0, 0, 0], [0.12, 0.06, 0.09], dx, dt=2e-4, substeps=17, friction=0.5,
+                         actuation_strength=1.5e4, spacing=h)
+    rng = np.random.default_rng(0)
+    fibre = rng.normal(size=x.shape)
+    fibre /= np.linalg.norm(fibre, axis=1, keepdims=True)
+    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=(x[:, 0] > x[:, 0].mean()).astype(np.int32),
+                                            fibre=fibre, glued=x[:, 0] < x[:, 0].min() + 0.5 * h))
+    act = np.array([0.7, -0.4])
+    state = sim.initial_state(v=rng.normal(size=x.shape) * 0.3)
+    for _ in range(3):
+        state = sim.forward_frame(state, act)
+    g_out = rng.normal(size=state.shape)
+    k, n, nc, S = sim.solver.k, sim.n, scene.n_cells, scene.substeps
+
+    def pull_back(hand: bool) -> dict[str, np.ndarray]:
+        sim._set_act(act)
+        k.load_state(0, n, np.ascontiguousarray(state))
+        sim._substeps_forward()
+        k.clear_grads(n, nc)
+        k.load_state_grad(S, n, np.ascontiguousarray(g_out))
+        for s in reversed(range(S)):
+            (k.g2p_adjoint if hand else k.g2p.grad)(s, n)
+            k.grid_op.grad(s, nc)
+            (k.p2g_adjoint if hand else k.p2g.grad)(s, n)
+            (k.stress_adjoint if hand else k.stress.grad)(s, n)
+        if hand:
+            k.reduce_act_grad(n)
+        g_state = np.empty((n, 24))
+        k.store_state_grad(0, n, g_state)
+        g_mat = np.empty((n, 19))
+        k.store_material_grad(n, g_mat)
+        return {"state": g_state, "actuation": k.act.grad.to_numpy()[:2].copy(), "material": g_mat[:, :5]}
+
+    auto, hand = pull_back(False), pull_back(True)
+    print(json.dumps({name: float(np.abs(auto[name] - hand[name]).max() / np.abs(auto[name]).max()) for name in auto}))
+
+
+if __name__ == "__main__":
+    main()
