@@ -14,8 +14,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.prior.evaluate import (fidelity, generate_for, plot_loss, set_metrics, subsample,
-                                           time_sampler)
+from diffusebot_cli.prior.evaluate import fidelity, generate_for, plot_loss, set_metrics, subsample, time_sampler
 from diffusebot_cli.prior.sheet import save_sheet
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior

@@ -399,6 +399,7 @@ def table_command(
     ),
     tables: Annotated[str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5")] = "1,2,5",
     n: Annotated[int, typer.Option("--n", help="samples (seeds) per cell")] = 20,
+    rows: Annotated[str, typer.Option("--rows", help="only these methods, comma-separated (e.g. none,EO); default all")] = "",
     workers: WorkersOpt = 0,
     ray_address: RayAddressOpt = None,
     ray: RayOpt = False,
@@ -413,7 +414,8 @@ def table_command(
     run = TableRun(
         output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_ray_address(ray_address, ray)
     )
-    written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list)
+    written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
+                         tuple(r.strip() for r in rows.split(",") if r.strip()))
     for name, paths in written.items():
         console.out_console.print(paths["md"].read_text())
         console.status(f"Table {name}: {paths['md']}, {paths['csv']}, {paths['png']}")

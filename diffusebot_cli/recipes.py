@@ -145,7 +145,8 @@ class SimConfig:
     object_density: float = _f(2e3, "mass density of task objects (E/rho as the robot's: same stable dt)")
     actuation_strength: float = _f(
         3e4,
-        "muscle stress scale s in s * a(t) * F d d^T F^T (kept below the shear modulus so |a| <= 1 cannot stretch a fibre without bound)",
+        "muscle stress scale s in s * a(t) * F d d^T F^T (kept below the shear modulus so |a| <= 1 cannot stretch a "
+        "fibre without bound)",
     )
     friction: float = _f(0.5, "Coulomb friction coefficient of ground and colliders")
     gravity: float = _f(-9.8, "gravity along y")

@@ -149,8 +149,27 @@ def table5(run: TableRun) -> TableSpec:
     )
 
 
-def run_tables(run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...]) -> dict[str, dict[str, Path]]:
-    """Compute and write the requested tables (``1``, ``2``, ``5``) into the run folder."""
+def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
+    """``spec`` with only the rows named in ``rows`` (labels compared case-insensitively, so
+    ``eo`` names "EO"; "EO + CD" may be given as ``eo+cd``); no ``rows``: all of them."""
+    from diffusebot_cli.errors import DiffusebotError
+
+    if not rows:
+        return spec
+    key = lambda label: label.lower().replace(" ", "")  # noqa: E731
+    wanted = {key(r) for r in rows}
+    kept = tuple((label, fn) for label, fn in spec.rows if key(label) in wanted)
+    if not kept:
+        names = ", ".join(label for label, _ in spec.rows)
+        raise DiffusebotError(f"--rows: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
+    return TableSpec(spec.name, spec.caption, kept, spec.tasks)
+
+
+def run_tables(
+    run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...], rows: tuple[str, ...] = ()
+) -> dict[str, dict[str, Path]]:
+    """Compute and write the requested tables (``1``, ``2``, ``5``) into the run folder, each
+    restricted to ``rows`` (method labels) when given."""
     from diffusebot_cli.design.table import write_table
     from diffusebot_cli.errors import DiffusebotError
 
@@ -160,4 +179,5 @@ def run_tables(run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...]) -
         raise DiffusebotError(f"--tables: unknown table '{unknown[0]}' (expected 1, 2 or 5)")
     if run.n < 1:
         raise DiffusebotError(f"--n must be at least 1, got {run.n}")
-    return {name: write_table(builders[name](), run.folder) for name in tables}
+    specs = {name: select_rows(builders[name](), rows) for name in tables}  # all checked before any work
+    return {name: write_table(spec, run.folder) for name, spec in specs.items()}

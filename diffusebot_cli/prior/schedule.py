@@ -43,10 +43,10 @@ class Schedule:
         self.posterior_log_variance = np.log(np.append(self.posterior_variance[1], self.posterior_variance[1:]))
 
     @classmethod
-    def cosine(cls, T: int = T_DEFAULT) -> "Schedule":
+    def cosine(cls, T: int = T_DEFAULT) -> Schedule:
         return cls(cosine_betas(T))
 
-    def respaced(self, n_steps: int) -> "Schedule":
+    def respaced(self, n_steps: int) -> Schedule:
         """A schedule over ``n_steps`` evenly spaced original timesteps with the same abar there
         (the respacing of improved DDPM / Point-E)."""
         if not 1 <= n_steps <= self.T:

@@ -4,11 +4,11 @@ creature's front along +x, its width along z, feet on y = 0 (normalisation recen
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
-from .primitives import Capsule, Cylinder, Ellipsoid, Hull, Primitive, Torus, rot_x, rot_y, rot_z
+from .primitives import Capsule, Cylinder, Ellipsoid, Hull, Primitive, Torus, rot_x, rot_z
 
 Rng = np.random.Generator
 Family = Callable[[Rng], tuple[list[Primitive], str]]
@@ -143,7 +143,7 @@ def horned(rng: Rng):
         f"a four-legged animal with {horn}",
         f"a horned animal with {horn}",
         "a unicorn" if n == 1 else "a bull with two horns",
-        f"a horned quadruped",
+        "a horned quadruped",
     ])
 
 
@@ -157,7 +157,7 @@ def camel(rng: Rng):
     return prims, _pick(rng, [
         f"a camel with {hump}",
         f"a four-legged animal with {hump} on its back",
-        f"a humped animal with long legs",
+        "a humped animal with long legs",
         "a camel",
     ])
 

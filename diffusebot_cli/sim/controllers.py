@@ -106,7 +106,8 @@ class MLPController(Controller):
         self.l2 = nn.Linear(hidden, n_act).double()
         with torch.no_grad():
             for layer in (self.l1, self.l2):
-                layer.weight.copy_(torch.randn(layer.weight.shape, generator=gen, dtype=torch.float64) / math.sqrt(layer.in_features))
+                init = torch.randn(layer.weight.shape, generator=gen, dtype=torch.float64)
+                layer.weight.copy_(init / math.sqrt(layer.in_features))
                 layer.bias.zero_()
         self._groups: torch.Tensor | None = None
         self._robot: torch.Tensor | None = None

@@ -1,9 +1,13 @@
-"""`table` on a stand-in setting: Markdown/CSV structure, bold best, and resume from the cell cache."""
+"""`table` on a stand-in setting: Markdown/CSV structure, bold best, resume from the cell cache, row selection."""
 
 import csv
 import io
 
+import pytest
+
+from diffusebot_cli.design.paper_tables import select_rows
 from diffusebot_cli.design.table import TableSpec, write_table
+from diffusebot_cli.errors import DiffusebotError
 
 
 def spec(calls):
@@ -37,3 +41,15 @@ def test_resume_uses_cached_cells(tmp_path):
     out = write_table(spec(again), tmp_path)
     assert again == [(1.0, "landing")]
     assert "1.140 ± 0.070 (2)" in out["md"].read_text()
+
+
+def test_select_rows_keeps_the_named_methods_only(tmp_path):
+    calls = []
+    only_eo = select_rows(spec(calls), ("eo",))
+    assert [label for label, _ in only_eo.rows] == ["EO"]
+    out = write_table(only_eo, tmp_path)
+    assert {offset for offset, _ in calls} == {1.0}
+    assert "| none |" not in out["md"].read_text()
+    assert len(select_rows(spec(calls), ()).rows) == 2  # no rows given: all kept
+    with pytest.raises(DiffusebotError, match="its rows: none, EO"):
+        select_rows(spec(calls), ("EO+CD",))
