@@ -8,12 +8,14 @@ prior, co-design runs) live in the table's run folder and are reused by every ro
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.codesign import codesign_for_task
 from diffusebot_cli.design.embed_opt import embed_opt_for_task, load_state
 from diffusebot_cli.design.evaluate import evaluate_all
@@ -90,12 +92,22 @@ class TableRun:
         return read_artifact(self.embedding(task), "embedding").data["embedding"]
 
     def codesign_scores(self, task: str) -> list[float]:
-        recipe = self.recipe(task)
-        out = self.folder / "codesign" / f"{task}.h5"
+        """Scores of ``n`` co-design samples from the optimised embedding, kept in
+        ``codesign/<task>.json`` beside the best design: Table 1's "EO + CD" row and Table 2's
+        "DiffuseBot" row read the same samples, so co-design runs once per task."""
+        cache = self.folder / "codesign" / f"{task}.json"
+        if cache.exists():
+            saved = json.loads(cache.read_text())
+            if saved["n"] == self.n and saved["seed"] == self.seed and saved["profile"] == self.profile:
+                return saved["scores"]
         _, outcomes = codesign_for_task(
-            recipe, out, cond=self.optimised(task), n=self.n, seed=self.seed, workers=self.workers, ray_address=self.ray_address
+            self.recipe(task), cache.with_suffix(".h5"), cond=self.optimised(task), n=self.n, seed=self.seed,
+            workers=self.workers, ray_address=self.ray_address,
         )
-        return [o.score for o in outcomes]
+        scores = [float(o.score) for o in outcomes]
+        with atomic_path(cache) as tmp:
+            tmp.write_text(json.dumps({"n": self.n, "seed": self.seed, "profile": self.profile, "scores": scores}))
+        return scores
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:

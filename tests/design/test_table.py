@@ -53,3 +53,24 @@ def test_select_rows_keeps_the_named_methods_only(tmp_path):
     assert len(select_rows(spec(calls), ()).rows) == 2  # no rows given: all kept
     with pytest.raises(DiffusebotError, match="its rows: none, EO"):
         select_rows(spec(calls), ("EO+CD",))
+
+
+def test_codesign_scores_are_computed_once_per_task(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from diffusebot_cli.design import paper_tables
+
+    calls = []
+
+    def fake_codesign(recipe, out, *, cond, n, seed, workers, ray_address):
+        calls.append((recipe.task, n, seed))
+        return None, [SimpleNamespace(score=0.1 * (seed + i)) for i in range(n)]
+
+    monkeypatch.setattr(paper_tables, "codesign_for_task", fake_codesign)
+    monkeypatch.setattr(paper_tables.TableRun, "optimised", lambda self, task: None)
+    run = paper_tables.TableRun(tmp_path, n=3, seed=2)
+    first = run.codesign_scores("crawling")
+    assert run.codesign_scores("crawling") == first == pytest.approx([0.2, 0.3, 0.4])
+    assert calls == [("crawling", 3, 2)]
+    paper_tables.TableRun(tmp_path, n=4, seed=2).codesign_scores("crawling")  # another n: run again
+    assert calls[-1] == ("crawling", 4, 2)
