@@ -194,6 +194,10 @@ class EmbedOptConfig:
     top_k: int = _f(6, "best samples retained by Filter beside the newest")
     batch_size: int = _f(6, "batch size of the Eq. 5 objective")
     learning_rate: float = _f(1e-3, "Adam learning rate for c")
+    finetune_learning_rate: float = _f(
+        1e-4, "Adam learning rate for the prior's weights in --mode finetune (Table 5's FT; the paper gives none: "
+        "this is the shipped prior's final training rate)"
+    )
 
 
 @dataclass

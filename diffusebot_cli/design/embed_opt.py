@@ -162,7 +162,8 @@ def run_embed_opt(
     for p in model.parameters():
         p.requires_grad_(mode == "finetune")
     params = [c] if mode == "embedding" else list(model.parameters()) if mode == "finetune" else []
-    opt = torch.optim.Adam(params, lr=cfg.learning_rate) if params else None
+    lr = cfg.finetune_learning_rate if mode == "finetune" else cfg.learning_rate
+    opt = torch.optim.Adam(params, lr=lr) if params else None
     if opt is not None and resume:
         if mode == "embedding":
             _load_adam_state(opt, params, state.optimizer)

@@ -61,6 +61,21 @@ def test_finetune_trains_weights_not_c(tmp_path):
     assert (tmp_path / "ft" / "finetuned.safetensors").exists()
 
 
+def test_finetune_uses_its_own_learning_rate(tmp_path):
+    from safetensors.torch import load_file
+
+    start = tiny_prior().state_dict()
+    moved = {}
+    for lr in (1e-4, 1e-2):
+        recipe = load_recipe("crawling", "quick", SETTINGS + [f"embed_opt.finetune_learning_rate={lr}"])
+        run_embed_opt(recipe, tmp_path / str(lr) / "embedding.h5", spread_factory, model=tiny_prior(), seed=3,
+                      mode="finetune")
+        weights = load_file(str(tmp_path / str(lr) / "finetuned.safetensors"))
+        moved[lr] = max(float((weights[k] - v).abs().max()) for k, v in start.items())
+    # an Adam step is at most about lr: 4 epochs x 2 steps move a weight by <= ~8 lr, whatever the c rate (0.05)
+    assert 0 < moved[1e-4] <= 8e-4 * 1.01 and moved[1e-2] > 10 * moved[1e-4]
+
+
 def test_text_mode_needs_a_prompt_and_resume_needs_a_checkpoint(tmp_path):
     with pytest.raises(DiffusebotError, match="needs --prompt"):
         run(tmp_path, "t", mode="text")
