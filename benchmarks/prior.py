@@ -1,7 +1,7 @@
 """Measure the prior: 1-NNA / COV / MMD-CD on the held-out corpus, prompt fidelity, sampler speed,
 the loss curve and a sample sheet.  Writes ``OUT/prior_eval.json`` and PNGs.
 
-    python benchmarks/prior.py --out docs/prior [--weights W] [--n-gen 1024] [--steps 32]
+    python benchmarks/prior.py --out docs/prior [--weights W] [--n-gen 1024] [--method ddpm] [--steps 128]
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ def main() -> None:
     ap.add_argument("--cache", default="runs/prior")
     ap.add_argument("--n-gen", type=int, default=1024)
     ap.add_argument("--fid-per-family", type=int, default=8)
-    ap.add_argument("--steps", type=int, default=32)
+    ap.add_argument("--method", default="ddpm", choices=["ddpm", "ddim"], help="sampler of the quality parts")
+    ap.add_argument("--steps", type=int, default=128)
     ap.add_argument("--guidance", type=float, default=3.0)
     ap.add_argument("--points", type=int, default=256, help="points per cloud for generation and metrics")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--ddpm-steps", type=int, default=1024)
     ap.add_argument("--speed-threads", type=int, default=2, help="threads for the timing runs")
     ap.add_argument("--skip", default="", help="comma list of parts to skip: sets,fidelity,speed,sheet")
     args = ap.parse_args()
@@ -58,8 +58,8 @@ def main() -> None:
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
 
     if "sheet" not in skip:
-        pts = generate_for(model, SHEET_PROMPTS, steps=64, guidance=args.guidance, n_points=args.points, seed=0,
-                           batch=12)
+        pts = generate_for(model, SHEET_PROMPTS, steps=args.steps, method=args.method, guidance=args.guidance,
+                           n_points=args.points, seed=0, batch=12)
         save_sheet(out / "sample_sheet.png", pts, SHEET_PROMPTS, cols=6)
         if (Path(args.cache) / "train.log.jsonl").exists():
             plot_loss(Path(args.cache) / "train.log.jsonl", out / "loss_curve.png")
@@ -69,12 +69,11 @@ def main() -> None:
         torch.set_num_threads(args.speed_threads)
         cond = torch.from_numpy(embed_prompts(["a four-legged animal"])[0])
         sp = {"threads": torch.get_num_threads(), "points": args.points}
+        d = time_sampler(model, cond, 8, 128, "ddpm", args.points)
+        sp["ddpm128_n8"] = d  # the default sampler of generate and the recipes
         sp["ddim64_n8"] = time_sampler(model, cond, 8, 64, "ddim", args.points)
-        # the full ancestral sampler is 1024 steps; its cost is linear in steps, so a run of
-        # --ddpm-steps on the full schedule's step cost is scaled up (stated as such in the docs)
-        d = time_sampler(model, cond, 8, args.ddpm_steps, "ddpm", args.points)
-        sp[f"ddpm{args.ddpm_steps}_n8"] = d
-        sp["ddpm1024_n8_extrapolated"] = {k: v * 1024 / args.ddpm_steps for k, v in d.items()}
+        # the full 1024-step chain costs 8x the 128-step one (the same network call per step)
+        sp["ddpm1024_n8_extrapolated"] = {k: v * 8 for k, v in d.items()}
         res["speed"] = sp
         save()
         log(f"speed {sp}")
@@ -84,7 +83,8 @@ def main() -> None:
         fams = list(FAMILY_PROMPTS)
         prompts = [FAMILY_PROMPTS[f] for f in fams for _ in range(args.fid_per_family)]
         fam_idx = np.array([names.index(f) for f in fams for _ in range(args.fid_per_family)])
-        gen = generate_for(model, prompts, steps=args.steps, guidance=args.guidance, n_points=args.points, seed=100)
+        gen = generate_for(model, prompts, steps=args.steps, method=args.method, guidance=args.guidance,
+                           n_points=args.points, seed=100)
         f = fidelity(torch.from_numpy(gen), fam_idx, ref_all, test["family"])
         res["fidelity"] = {"overall": f["overall"], "n": len(prompts),
                            "per_family": {names[k]: v for k, v in f["per_family"].items()}}
@@ -101,11 +101,12 @@ def main() -> None:
             np.save(part, arr)
             log(f"generated {len(arr)}/{len(prompts)}")
 
-        gen = generate_for(model, prompts, steps=args.steps, guidance=args.guidance, n_points=args.points,
-                           seed=1000, on_batch=keep)
+        gen = generate_for(model, prompts, steps=args.steps, method=args.method, guidance=args.guidance,
+                           n_points=args.points, seed=1000, on_batch=keep)
         m = set_metrics(torch.from_numpy(gen), ref_all[pick])
         res["sets"] = {"one_nna_pct": m.one_nna, "cov_pct": m.cov, "mmd_cd": m.mmd, "n_gen": m.n_gen,
-                       "n_ref": m.n_ref, "points": args.points, "steps": args.steps, "guidance": args.guidance}
+                       "n_ref": m.n_ref, "points": args.points, "method": args.method, "steps": args.steps,
+                       "guidance": args.guidance}
         save()
         log(f"sets {res['sets']}")
 

@@ -183,8 +183,10 @@ def generate_command(
     prompt: Annotated[str | None, typer.Option("--prompt", help="text prompt, e.g. 'a four-legged animal'")] = None,
     n: Annotated[int, typer.Option("--n", help="number of samples")] = 4,
     seed: Annotated[int | None, typer.Option("--seed", help="sampling seed (default: the global --seed)")] = None,
-    steps: Annotated[int, typer.Option("--steps", help="sampler steps (1024 with --sampler ddpm = full)")] = 64,
-    sampler: Annotated[str, typer.Option("--sampler", help="ddim (fast, respaced) or ddpm (ancestral)")] = "ddim",
+    steps: Annotated[int, typer.Option("--steps", help="sampler steps on the respaced schedule (1024 = full)")] = 128,
+    sampler: Annotated[
+        str, typer.Option("--sampler", help="ddpm (ancestral; keeps thin parts such as legs) or ddim (deterministic)")
+    ] = "ddpm",
     guidance: Annotated[float, typer.Option("--guidance", help="classifier-free guidance scale s (Eq. 3)")] = 3.0,
     embedding: Annotated[Path | None, typer.Option("--embedding", help="condition from an embedding .h5/.npy")] = None,
     task: Annotated[str | None, typer.Option("--task", help="use the shipped embedding of this task")] = None,

@@ -177,8 +177,8 @@ class PriorConfig:
     """Sampling from the diffusion prior."""
 
     weights: str = _f("", "Point-E/diffusebot weights file; empty: the shipped prior")
-    sampler: str = _f("ddim", "ddpm (ancestral, 1024 steps) or ddim (respaced)")
-    steps: int = _f(64, "sampling steps of the respaced sampler")
+    sampler: str = _f("ddpm", "ddpm (ancestral) or ddim (deterministic), both on a respaced schedule")
+    steps: int = _f(128, "sampler steps on the respaced schedule (1024: the full chain)")
     guidance_scale: float = _f(3.0, "classifier-free guidance scale s (Eq. 2)")
 
 

@@ -20,7 +20,7 @@ profiles:
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.005, particles_per_cell: 2}  # ~8x the quick particles
     baseline: {inits: 20}  # Table 2: best of 20 random initialisations
     robotize: {grid_resolution: 128, sap_iterations: 20, dpsr_sigma: 4.0}
-    prior: {sampler: ddim, steps: 64}
+    prior: {sampler: ddpm, steps: 128}
     embed_opt:
       buffer_size: 60
       min_buffer_size: 60
@@ -42,7 +42,7 @@ profiles:
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
     robotize: {grid_resolution: 64, sap_iterations: 20}
-    prior: {sampler: ddim, steps: 32}
+    prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
       # 6 epochs x 6 samples: about 36 robotize + simulate evaluations
       epochs: 6

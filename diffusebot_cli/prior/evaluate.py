@@ -60,13 +60,13 @@ def subsample(points: np.ndarray, n: int, seed: int = 0) -> torch.Tensor:
 
 
 def generate_for(model, prompts: list[str], *, steps: int, guidance: float, n_points: int, seed: int,
-                 batch: int = 32, on_batch=None) -> np.ndarray:
+                 method: str = "ddpm", batch: int = 32, on_batch=None) -> np.ndarray:
     """One sample per prompt (batched), with a seed per batch so runs are reproducible."""
     cond = torch.from_numpy(embed_prompts(prompts))
     out = []
     for k, i in enumerate(range(0, len(prompts), batch)):
         g = torch.Generator().manual_seed(seed + k)
-        out.append(sample(model, cond[i:i + batch], steps=steps, guidance=guidance, generator=g,
+        out.append(sample(model, cond[i:i + batch], steps=steps, method=method, guidance=guidance, generator=g,
                           n_points=n_points).x0.numpy())
         if on_batch is not None:
             on_batch(np.concatenate(out))

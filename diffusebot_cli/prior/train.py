@@ -237,7 +237,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, progre
             save()
         if cfg.sheet_every and step % cfg.sheet_every == 0:
             g2 = torch.Generator().manual_seed(0)
-            pts = sample(ema.model, sheet_cond, steps=32, guidance=3.0, generator=g2, n_points=cfg.points).x0
+            pts = sample(ema.model, sheet_cond, steps=128, method="ddpm", guidance=3.0, generator=g2, n_points=cfg.points).x0
             save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.numpy(), cfg.sheet_prompts)
     elapsed = time.time() - t_start
     path = save(final=step >= cfg.max_steps)
