@@ -78,6 +78,7 @@ def generate_samples(
     weights: Path | None = None,
     n_points: int | None = None,
     on_step=None,
+    precision: str = "fp32",
 ) -> Generated:
     """Draw ``n`` samples.  Exactly one of ``prompt``, ``embedding`` (file) or ``task`` (a shipped
     task embedding) is the primary condition, guided with scale ``guidance`` (Eq. 3); ``feedback``
@@ -91,6 +92,8 @@ def generate_samples(
         raise DiffusebotError(f"--n must be at least 1, got {n}")
     if not 1 <= steps <= 1024:
         raise DiffusebotError(f"--steps must be in 1..1024, got {steps}")
+    if precision not in ("fp32", "bf16"):
+        raise DiffusebotError(f"--precision must be fp32 or bf16, got '{precision}'")
     model, meta = load_prior(weights)
     dim = model.config.cond_dim
     parents: list[Path] = []
@@ -111,13 +114,12 @@ def generate_samples(
     gen = torch.Generator().manual_seed(int(seed))
     with torch.no_grad():
         res = sample(model, torch.from_numpy(cond), n=n, steps=steps, method=method, guidance=guidance,
-                     extra=extra, generator=gen, n_points=n_points,
-                     on_step=on_step)
+                     extra=extra, generator=gen, n_points=n_points, on_step=on_step, precision=precision)
     name = meta.get("name", Path(meta["source"]).name)
     if "step" in meta:
         name += f" (step {meta['step']})"
     attrs = {"prompt": prompt or "", "model": name, "encoder": meta["encoder"], "sampler": method,
-             "steps": steps, "guidance": float(guidance), "feedback": feedback or "",
+             "steps": steps, "precision": precision, "guidance": float(guidance), "feedback": feedback or "",
              "feedback_scale": float(feedback_scale), "task": task or ""}
     return Generated(res.x0.numpy().astype(np.float32), cond.astype(np.float32), attrs, parents)
 

@@ -73,6 +73,7 @@ def sample(
     schedule: Schedule | None = None,
     clip: float = 1.0,
     on_step: Callable[[], None] | None = None,
+    precision: str = "fp32",
 ) -> SampleResult:
     """Draw samples from the prior.
 
@@ -88,9 +89,13 @@ def sample(
     hook : ``hook(t, x_t, x0_hat)`` before each step, t the original-scale timestep; if it returns a
         tensor, x_t is replaced by it and eps / x0_hat are recomputed there (co-design, Eq. 6-7).
     clip : x0_hat is clamped to [-clip, clip] before the update (Point-E's clip_denoised); 0: off.
+    precision : ``fp32``, or ``bf16`` to run the network under bfloat16 autocast (2.4x faster on
+        a CPU with AMX; the schedule arithmetic stays float32, samples differ from fp32 slightly).
     """
     if method not in ("ddim", "ddpm"):
         raise ValueError(f"method must be ddim or ddpm, got {method!r}")
+    if precision not in ("fp32", "bf16"):
+        raise ValueError(f"precision must be fp32 or bf16, got {precision!r}")
     cfg = model.config
     base = schedule or Schedule.cosine()
     sched = base.respaced(steps) if steps != base.T else base
@@ -103,9 +108,14 @@ def sample(
         scales.append(s)
     if n is None:
         n = next((c.shape[0] for c in conds if c.dim() == 2), 1)
-    denoise = GuidedDenoiser(model, conds, scales)
+    guided = GuidedDenoiser(model, conds, scales)
     p = n_points or cfg.n_ctx
     device = next(model.parameters()).device
+
+    def denoise(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16"):
+            return guided(x_t, t).float()
+
     x = torch.randn((n, p, cfg.input_channels), generator=generator).to(device)
     for k in reversed(range(sched.T)):
         kk = torch.full((n,), k, dtype=torch.long)

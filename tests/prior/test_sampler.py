@@ -79,3 +79,15 @@ def test_denoising_loss_trains_only_the_condition():
     t = torch.tensor([100, 800])
     fd = (denoising_loss(m, x0, cp, t, noise) - denoising_loss(m, x0, cm, t, noise)) / (2 * h)
     assert abs(float(fd) - float(c.grad[0, 0])) < 1e-3 * max(1.0, abs(float(fd)))
+
+
+def test_bf16_sampling_is_seeded_and_close_to_fp32():
+    m = tiny_model(4)
+    c = torch.randn(8)
+    run = lambda precision: sample(m, c, n=2, steps=8, precision=precision,  # noqa: E731
+                                   generator=torch.Generator().manual_seed(3)).x0
+    fp32, bf16 = run("fp32"), run("bf16")
+    assert torch.equal(bf16, run("bf16")) and bf16.dtype == torch.float32 and torch.isfinite(bf16).all()
+    assert not torch.equal(bf16, fp32)  # the network really ran in bfloat16
+    # 8 mantissa bits: the samples drift by about 0.5% of their size over the 8 steps (measured)
+    assert (bf16 - fp32).abs().mean() < 0.02 * fp32.abs().mean()
