@@ -180,6 +180,7 @@ class PriorConfig:
     sampler: str = _f("ddpm", "ddpm (ancestral) or ddim (deterministic), both on a respaced schedule")
     steps: int = _f(128, "sampler steps on the respaced schedule (1024: the full chain)")
     guidance_scale: float = _f(3.0, "classifier-free guidance scale s (Eq. 2)")
+    precision: str = _f("bf16", "bf16 (the network under bfloat16 autocast when sampling, 2.4x faster on a CPU with AMX) or fp32")
 
 
 @dataclass
@@ -411,6 +412,7 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.sim.arch in ("auto", "cpu", "cuda"), "sim.arch must be auto, cpu or cuda"),
         (recipe.prior.sampler in ("ddpm", "ddim"), "prior.sampler must be ddpm or ddim"),
         (recipe.prior.steps > 0, "prior.steps must be positive"),
+        (recipe.prior.precision in ("bf16", "fp32"), "prior.precision must be bf16 or fp32"),
         (recipe.embed_opt.top_k <= recipe.embed_opt.buffer_size, "embed_opt.top_k must not exceed embed_opt.buffer_size"),
         (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),

@@ -218,6 +218,7 @@ def run_codesign(
             generator=torch.Generator().manual_seed(seed),
             hook=hook if use_hook else None,
             on_step=bar.advance,
+            precision=recipe.prior.precision,
         )
     x0 = out.x0
     if post_hoc and active:

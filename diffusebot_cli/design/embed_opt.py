@@ -189,6 +189,7 @@ def run_embed_opt(
                     method=recipe.prior.sampler,
                     guidance=recipe.prior.guidance_scale,
                     generator=epoch_generator(seed, epoch, 0),
+                    precision=recipe.prior.precision,
                 )
                 .x0.numpy()
                 .astype(np.float32)

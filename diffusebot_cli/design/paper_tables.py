@@ -72,6 +72,7 @@ class TableRun:
                 method=recipe.prior.sampler,
                 guidance=recipe.prior.guidance_scale,
                 generator=torch.Generator().manual_seed(self.seed + i),
+                precision=recipe.prior.precision,
             )
             .x0[0]
             .numpy()

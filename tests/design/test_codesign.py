@@ -45,6 +45,7 @@ def test_kappa_gamma_zero_equals_plain_sampler():
     objective = FlatnessObjective()
     result = run_codesign(recipe, model, cond, objective, robotize=None, seed=11)
     plain = sample(model, cond, n=1, steps=8, method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
+                   precision=recipe.prior.precision,
                    generator=torch.Generator().manual_seed(11))
     np.testing.assert_array_equal(result.x0, plain.x0[0].numpy())
     assert objective.calls == 0 and result.simulations == 0
