@@ -34,6 +34,7 @@ def main() -> None:
     ap.add_argument("--fid-per-family", type=int, default=8)
     ap.add_argument("--method", default="ddpm", choices=["ddpm", "ddim"], help="sampler of the quality parts")
     ap.add_argument("--steps", type=int, default=128)
+    ap.add_argument("--precision", default="fp32", choices=["fp32", "bf16"], help="network precision of the quality parts")
     ap.add_argument("--guidance", type=float, default=3.0)
     ap.add_argument("--points", type=int, default=256, help="points per cloud for generation and metrics")
     ap.add_argument("--threads", type=int, default=1)
@@ -58,7 +59,8 @@ def main() -> None:
     log = lambda m: print(time.strftime("%H:%M:%S"), m, flush=True)  # noqa: E731
 
     if "sheet" not in skip:
-        pts = generate_for(model, SHEET_PROMPTS, steps=args.steps, method=args.method, guidance=args.guidance,
+        pts = generate_for(model, SHEET_PROMPTS, steps=args.steps, method=args.method, precision=args.precision,
+                           guidance=args.guidance,
                            n_points=args.points, seed=0, batch=12)
         save_sheet(out / "sample_sheet.png", pts, SHEET_PROMPTS, cols=6)
         if (Path(args.cache) / "train.log.jsonl").exists():
@@ -71,6 +73,9 @@ def main() -> None:
         sp = {"threads": torch.get_num_threads(), "points": args.points}
         d = time_sampler(model, cond, 8, 128, "ddpm", args.points)
         sp["ddpm128_n8"] = d  # the default sampler of generate and the recipes
+        for pts in (512, args.points):  # generate's default: 512 points, bf16
+            sp[f"ddpm128_n8_{pts}pts_bf16"] = time_sampler(model, cond, 8, 128, "ddpm", pts, precision="bf16")
+        sp["ddpm128_n8_512pts"] = time_sampler(model, cond, 8, 128, "ddpm", 512)
         sp["ddim64_n8"] = time_sampler(model, cond, 8, 64, "ddim", args.points)
         # the full 1024-step chain costs 8x the 128-step one (the same network call per step)
         sp["ddpm1024_n8_extrapolated"] = {k: v * 8 for k, v in d.items()}
@@ -83,7 +88,8 @@ def main() -> None:
         fams = list(FAMILY_PROMPTS)
         prompts = [FAMILY_PROMPTS[f] for f in fams for _ in range(args.fid_per_family)]
         fam_idx = np.array([names.index(f) for f in fams for _ in range(args.fid_per_family)])
-        gen = generate_for(model, prompts, steps=args.steps, method=args.method, guidance=args.guidance,
+        gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
+                           guidance=args.guidance,
                            n_points=args.points, seed=100)
         f = fidelity(torch.from_numpy(gen), fam_idx, ref_all, test["family"])
         res["fidelity"] = {"overall": f["overall"], "n": len(prompts),
@@ -101,11 +107,13 @@ def main() -> None:
             np.save(part, arr)
             log(f"generated {len(arr)}/{len(prompts)}")
 
-        gen = generate_for(model, prompts, steps=args.steps, method=args.method, guidance=args.guidance,
+        gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
+                           guidance=args.guidance,
                            n_points=args.points, seed=1000, on_batch=keep)
         m = set_metrics(torch.from_numpy(gen), ref_all[pick])
         res["sets"] = {"one_nna_pct": m.one_nna, "cov_pct": m.cov, "mmd_cd": m.mmd, "n_gen": m.n_gen,
-                       "n_ref": m.n_ref, "points": args.points, "method": args.method, "steps": args.steps,
+                       "n_ref": m.n_ref, "points": args.points, "method": args.method, "precision": args.precision,
+                       "steps": args.steps,
                        "guidance": args.guidance}
         save()
         log(f"sets {res['sets']}")

@@ -263,8 +263,17 @@ RayAddressOpt = Annotated[str | None, typer.Option("--ray-address", help="evalua
 RayOpt = Annotated[bool, typer.Option("--ray", help="start a local Ray cluster for evaluation")]
 
 
-def _ray_address(address: str | None, local: bool) -> str | None:
-    return address if address else ("local" if local else None)
+def _ray_address(address: str | None, local: bool, workers: int = 0) -> str | None:
+    """The Ray address of --ray-address/--ray; when simulations fan out (workers or Ray), this
+    process keeps torch to one thread: its own work is the prior's batch-of-one sampling, where a
+    second thread only spins against the workers (one 128-step sample, 2-core machine with two
+    workers busy: 18 CPU s on two threads, 2.9 s on one)."""
+    address = address if address else ("local" if local else None)
+    if workers > 0 or address:
+        import torch
+
+        torch.set_num_threads(1)
+    return address
 
 
 @app.command("embed-opt")
@@ -296,7 +305,7 @@ def embed_opt_command(
         seed=OPTIONS["seed"],
         resume=resume,
         workers=workers,
-        ray_address=_ray_address(ray_address, ray),
+        ray_address=_ray_address(ray_address, ray, workers),
     )
     h = state.history
     console.status(
@@ -343,7 +352,7 @@ def codesign_command(
         seed=OPTIONS["seed"],
         post_hoc=post_hoc,
         workers=workers,
-        ray_address=_ray_address(ray_address, ray),
+        ray_address=_ray_address(ray_address, ray, workers),
         parents=parents,
     )
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
@@ -418,7 +427,7 @@ def table_command(
     for task in task_list:
         recipe_path(task)  # an unknown task stops here, before hours of work
     run = TableRun(
-        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_ray_address(ray_address, ray)
+        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_ray_address(ray_address, ray, workers)
     )
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
                          tuple(r.strip() for r in rows.split(",") if r.strip()))

@@ -60,14 +60,14 @@ def subsample(points: np.ndarray, n: int, seed: int = 0) -> torch.Tensor:
 
 
 def generate_for(model, prompts: list[str], *, steps: int, guidance: float, n_points: int, seed: int,
-                 method: str = "ddpm", batch: int = 32, on_batch=None) -> np.ndarray:
+                 method: str = "ddpm", precision: str = "fp32", batch: int = 32, on_batch=None) -> np.ndarray:
     """One sample per prompt (batched), with a seed per batch so runs are reproducible."""
     cond = torch.from_numpy(embed_prompts(prompts))
     out = []
     for k, i in enumerate(range(0, len(prompts), batch)):
         g = torch.Generator().manual_seed(seed + k)
         out.append(sample(model, cond[i:i + batch], steps=steps, method=method, guidance=guidance, generator=g,
-                          n_points=n_points).x0.numpy())
+                          n_points=n_points, precision=precision).x0.numpy())
         if on_batch is not None:
             on_batch(np.concatenate(out))
     return np.concatenate(out)
@@ -82,12 +82,13 @@ def fidelity(gen: torch.Tensor, gen_family: np.ndarray, ref: torch.Tensor, ref_f
     return {"overall": float(hit.mean()), "per_family": per, "nearest": nearest}
 
 
-def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_points: int) -> dict:
+def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_points: int,
+                 precision: str = "fp32") -> dict:
     """Wall-clock and process CPU seconds to draw ``n`` samples (CPU time is the honest figure on a
     shared machine: wall time includes waiting for other processes)."""
     g = torch.Generator().manual_seed(0)
     w0, c0 = time.perf_counter(), time.process_time()
-    sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points)
+    sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points, precision=precision)
     return {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0}
 
 
