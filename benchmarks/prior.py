@@ -110,6 +110,7 @@ def main() -> None:
         gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
                            guidance=args.guidance,
                            n_points=args.points, seed=1000, on_batch=keep)
+        part.unlink(missing_ok=True)  # only kept while generating, to look at a run in progress
         m = set_metrics(torch.from_numpy(gen), ref_all[pick])
         res["sets"] = {"one_nna_pct": m.one_nna, "cov_pct": m.cov, "mmd_cd": m.mmd, "n_gen": m.n_gen,
                        "n_ref": m.n_ref, "points": args.points, "method": args.method, "precision": args.precision,
