@@ -60,8 +60,7 @@ def main() -> None:
 
     if "sheet" not in skip:
         pts = generate_for(model, SHEET_PROMPTS, steps=args.steps, method=args.method, precision=args.precision,
-                           guidance=args.guidance,
-                           n_points=args.points, seed=0, batch=12)
+                           guidance=args.guidance, n_points=args.points, seed=0, batch=12)
         save_sheet(out / "sample_sheet.png", pts, SHEET_PROMPTS, cols=6)
         if (Path(args.cache) / "train.log.jsonl").exists():
             plot_loss(Path(args.cache) / "train.log.jsonl", out / "loss_curve.png")
@@ -89,8 +88,7 @@ def main() -> None:
         prompts = [FAMILY_PROMPTS[f] for f in fams for _ in range(args.fid_per_family)]
         fam_idx = np.array([names.index(f) for f in fams for _ in range(args.fid_per_family)])
         gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
-                           guidance=args.guidance,
-                           n_points=args.points, seed=100)
+                           guidance=args.guidance, n_points=args.points, seed=100)
         f = fidelity(torch.from_numpy(gen), fam_idx, ref_all, test["family"])
         res["fidelity"] = {"overall": f["overall"], "n": len(prompts),
                            "per_family": {names[k]: v for k, v in f["per_family"].items()}}
@@ -108,8 +106,7 @@ def main() -> None:
             log(f"generated {len(arr)}/{len(prompts)}")
 
         gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
-                           guidance=args.guidance,
-                           n_points=args.points, seed=1000, on_batch=keep)
+                           guidance=args.guidance, n_points=args.points, seed=1000, on_batch=keep)
         part.unlink(missing_ok=True)  # only kept while generating, to look at a run in progress
         m = set_metrics(torch.from_numpy(gen), ref_all[pick])
         res["sets"] = {"one_nna_pct": m.one_nna, "cov_pct": m.cov, "mmd_cd": m.mmd, "n_gen": m.n_gen,

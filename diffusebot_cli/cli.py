@@ -263,7 +263,7 @@ RayAddressOpt = Annotated[str | None, typer.Option("--ray-address", help="evalua
 RayOpt = Annotated[bool, typer.Option("--ray", help="start a local Ray cluster for evaluation")]
 
 
-def _ray_address(address: str | None, local: bool, workers: int = 0) -> str | None:
+def _fan_out(address: str | None, local: bool, workers: int) -> str | None:
     """The Ray address of --ray-address/--ray; when simulations fan out (workers or Ray), this
     process keeps torch to one thread: its own work is the prior's batch-of-one sampling, where a
     second thread only spins against the workers (one 128-step sample, 2-core machine with two
@@ -305,7 +305,7 @@ def embed_opt_command(
         seed=OPTIONS["seed"],
         resume=resume,
         workers=workers,
-        ray_address=_ray_address(ray_address, ray, workers),
+        ray_address=_fan_out(ray_address, ray, workers),
     )
     h = state.history
     console.status(
@@ -352,7 +352,7 @@ def codesign_command(
         seed=OPTIONS["seed"],
         post_hoc=post_hoc,
         workers=workers,
-        ray_address=_ray_address(ray_address, ray, workers),
+        ray_address=_fan_out(ray_address, ray, workers),
         parents=parents,
     )
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
@@ -427,7 +427,7 @@ def table_command(
     for task in task_list:
         recipe_path(task)  # an unknown task stops here, before hours of work
     run = TableRun(
-        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_ray_address(ray_address, ray, workers)
+        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_fan_out(ray_address, ray, workers)
     )
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
                          tuple(r.strip() for r in rows.split(",") if r.strip()))

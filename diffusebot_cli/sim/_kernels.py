@@ -33,6 +33,19 @@ def _weight_grads(fx):
 
 
 @ti.func
+def _stencil_node(w: ti.template(), base, dims, i: ti.template(), j: ti.template(), k: ti.template()):
+    """The weight and flat grid index of stencil node (i, j, k) around a particle's ``base`` cell."""
+    weight = w[i][0] * w[j][1] * w[k][2]
+    return weight, ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+
+
+@ti.func
+def _stencil_weight_grad(w: ti.template(), dw: ti.template(), i: ti.template(), j: ti.template(), k: ti.template()):
+    """d weight_ijk / d fx: the product rule over the three axes' weights."""
+    return ti.Vector([dw[i][0] * w[j][1] * w[k][2], w[i][0] * dw[j][1] * w[k][2], w[i][0] * w[j][1] * dw[k][2]])
+
+
+@ti.func
 def _coulomb(v, n, mu):
     """Project a grid velocity against a contact normal with Coulomb friction (SoftZoo's rule)."""
     vn = v.dot(n)
@@ -231,8 +244,7 @@ class Kernels:
             # A offset_i (integer offsets known at compile time) is only additions
             mv = self.mass[p] * self.v[s, p] - dx * (aff @ fx)
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
-                weight = w[i][0] * w[j][1] * w[k][2]
-                idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                weight, idx = _stencil_node(w, base, dims, i, j, k)
                 self.grid_v_in[s, idx] += weight * (mv + dx * (aff @ ti.Vector([i, j, k], float)))
                 self.grid_m[s, idx] += weight * self.mass[p]
 
@@ -298,8 +310,7 @@ class Kernels:
             new_v = ti.Vector.zero(float, 3)
             v_off = ti.Matrix.zero(float, 3, 3)  # sum_i w_i v_i offset_i^T
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
-                weight = w[i][0] * w[j][1] * w[k][2]
-                idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                weight, idx = _stencil_node(w, base, dims, i, j, k)
                 wv = weight * self.grid_v_out[s, idx]
                 new_v += wv
                 v_off += wv.outer_product(ti.Vector([i, j, k], float))
@@ -315,14 +326,15 @@ class Kernels:
             self.F[s + 1, p] = (ti.Matrix.identity(float, 3) + dt * new_C) @ self.F[s, p]
 
     # ---------------------------------------------------------------- hand-written adjoints
-    # Taichi's autodiff of ``stress``, ``p2g`` and ``g2p`` cost 12x, 2x and 4.3x their forward
-    # kernels here (the 16 actuation gradients are float-atomic reductions over every particle,
-    # the generated p2g adjoint is serial like p2g, and the gather adjoint keeps its intermediates
-    # on a stack), so these reverse kernels are written out; ``tests/sim/test_adjoints.py``
-    # compares them with Taichi's. Like the generated ones they accumulate (+=) into the input
-    # gradients; only ``grid_op`` keeps Taichi's autodiff. In the parallel ones each particle's
-    # gradient is written as ``g = g + ...``: one thread owns particle p, and ``+=`` on a field
-    # would compile to a float compare-and-swap loop.
+    # Taichi's autodiff of ``stress`` and ``g2p`` cost 12x and 4.3x their forward kernels here (the
+    # 16 actuation gradients are float-atomic reductions over every particle, and the generated
+    # gather adjoint keeps its intermediates on a stack); written out they cost 1.2x and 1.4x.
+    # ``p2g``'s is written out too although it is no faster (2x forward, as Taichi's): it spares
+    # its reverse-mode compile, so only ``grid_op`` keeps Taichi's autodiff.
+    # ``tests/sim/test_adjoints.py`` compares them with Taichi's. Like the generated ones they
+    # accumulate (+=) into the input gradients. In the one parallel kernel, ``stress_adjoint``,
+    # each particle's gradient is written as ``g = g + ...``: one thread owns particle p, and
+    # ``+=`` on a field would compile to a float compare-and-swap loop.
 
     @ti.kernel
     def stress_adjoint(self, s: ti.i32, n: ti.i32):
@@ -363,6 +375,7 @@ class Kernels:
 
     @ti.kernel
     def p2g_adjoint(self, s: ti.i32, n: ti.i32):
+        # serial, although a gather: in parallel it was no faster here (13.1 vs 13.0 ms per frame)
         ti.loop_config(serialize=True)
         for p in range(n):
             dims = self.dims[None]
@@ -380,24 +393,22 @@ class Kernels:
             g_off = ti.Matrix.zero(float, 3, 3)  # sum_i w_i G_i offset_i^T
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
                 off = ti.Vector([i, j, k], float)
-                weight = w[i][0] * w[j][1] * w[k][2]
-                idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                weight, idx = _stencil_node(w, base, dims, i, j, k)
                 g_node = self.grid_v_in.grad[s, idx]
                 g_mass = self.grid_m.grad[s, idx]
                 # grid_v_in_i += w_i (m v + A dpos_i), grid_m_i += w_i m
                 g_mv += weight * g_node
                 g_off += weight * g_node.outer_product(off)
                 g_m += weight * g_mass
-                grad_w = ti.Vector([dw[i][0] * w[j][1] * w[k][2], w[i][0] * dw[j][1] * w[k][2],
-                                    w[i][0] * w[j][1] * dw[k][2]])
+                grad_w = _stencil_weight_grad(w, dw, i, j, k)
                 g_fx += (g_node.dot(mv + dx * (aff @ off)) + g_mass * m) * grad_w  # through the weight
             g_aff = dx * (g_off - g_mv.outer_product(fx))  # sum_i w_i G_i dpos_i^T
-            self.v.grad[s, p] = self.v.grad[s, p] + m * g_mv
-            self.affine.grad[s, p] = self.affine.grad[s, p] + g_aff
-            self.mass.grad[p] = self.mass.grad[p] + g_mv.dot(v) + g_m
+            self.v.grad[s, p] += m * g_mv
+            self.affine.grad[s, p] += g_aff
+            self.mass.grad[p] += g_mv.dot(v) + g_m
             # through dpos_i = (offset_i - fx) dx: sum_i -dx w_i A^T G_i = -dx A^T g_mv
             g_fx -= dx * (aff.transpose() @ g_mv)
-            self.x.grad[s, p] = self.x.grad[s, p] + g_fx / dx
+            self.x.grad[s, p] += g_fx / dx
 
     @ti.kernel
     def g2p_adjoint(self, s: ti.i32, n: ti.i32):
@@ -422,12 +433,10 @@ class Kernels:
                 # dpos_i = offset_i - fx
                 g_v0 = g_v - 4.0 * inv_dx * (g_C @ fx)
                 for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
-                    weight = w[i][0] * w[j][1] * w[k][2]
-                    idx = ((base[0] + i) * dims[1] + base[1] + j) * dims[2] + base[2] + k
+                    weight, idx = _stencil_node(w, base, dims, i, j, k)
                     g_node = g_v0 + 4.0 * inv_dx * (g_C @ ti.Vector([i, j, k], float))
                     self.grid_v_out.grad[s, idx] += weight * g_node
-                    grad_w = ti.Vector([dw[i][0] * w[j][1] * w[k][2], w[i][0] * dw[j][1] * w[k][2],
-                                        w[i][0] * w[j][1] * dw[k][2]])
+                    grad_w = _stencil_weight_grad(w, dw, i, j, k)
                     g_fx += self.grid_v_out[s, idx].dot(g_node) * grad_w  # through the weight
                 # through dpos_i: sum_i -4/dx w_i G_C^T v_i = -4/dx G_C^T v'
                 g_fx -= 4.0 * inv_dx * (g_C.transpose() @ self.v[s + 1, p])

@@ -13,22 +13,15 @@ import json
 
 import numpy as np
 
-from diffusebot_cli.sim.lattice import particle_lattice
-from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, init_taichi
+from diffusebot_cli.sim.mpm import Particles, Simulation, init_taichi
+from tests.sim.f64_gradcheck import check_block
 
 
 def main() -> None:
     init_taichi("cpu", "f64")
-    dx = 0.01
-    h = dx / 2
-    x = particle_lattice([0.0, 0.0, 0.0], [0.03, 0.03, 0.03], h) + [0.05, 0.5 * h, 0.03]
-    scene = Scene.around([0, 0, 0], [0.12, 0.06, 0.09], dx, dt=2e-4, substeps=17, friction=0.5,
-                         actuation_strength=1.5e4, spacing=h)
     rng = np.random.default_rng(0)
-    fibre = rng.normal(size=x.shape)
-    fibre /= np.linalg.norm(fibre, axis=1, keepdims=True)
-    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, actuator=(x[:, 0] > x[:, 0].mean()).astype(np.int32),
-                                            fibre=fibre, glued=x[:, 0] < x[:, 0].min() + 0.5 * h))
+    x, h, scene, block = check_block(rng)
+    sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, **block))
     act = np.array([0.7, -0.4])
     state = sim.initial_state(v=rng.normal(size=x.shape) * 0.3)
     for _ in range(3):

@@ -24,20 +24,27 @@ FRAMES = 3
 EPS = 1e-6
 
 
-def main() -> None:
-    init_taichi("cpu", "f64")
+def check_block(rng: np.random.Generator) -> tuple[np.ndarray, float, Scene, dict]:
+    """The checks' scene: lattice positions, spacing, the scene and the block's particle options
+    (two actuator groups split along x; ``rng`` draws the fibres)."""
     dx = 0.01
     h = dx / 2
     x = particle_lattice([0.0, 0.0, 0.0], [0.03, 0.03, 0.03], h) + [0.05, 0.5 * h, 0.03]
     scene = Scene.around([0, 0, 0], [0.12, 0.06, 0.09], dx, dt=2e-4, substeps=17, friction=0.5,
                          actuation_strength=1.5e4, spacing=h)
     act = (x[:, 0] > x[:, 0].mean()).astype(np.int32)
-    rng = np.random.default_rng(0)
     # oblique fibres and a glued left face (as a gripper's base) exercise every adjoint branch
     fibre = rng.normal(size=x.shape)
     fibre /= np.linalg.norm(fibre, axis=1, keepdims=True)
     glued = x[:, 0] < x[:, 0].min() + 0.5 * h
-    block = dict(actuator=act, fibre=fibre, glued=glued)
+    return x, h, scene, dict(actuator=act, fibre=fibre, glued=glued)
+
+
+def main() -> None:
+    init_taichi("cpu", "f64")
+    rng = np.random.default_rng(0)
+    x, h, scene, block = check_block(rng)
+    act = block["actuator"]
     sim = Simulation(scene, Particles.solid(x, h, 3e4, 0.3, 1e3, **block))
     w = torch.tensor(rng.normal(size=x.shape))
 
