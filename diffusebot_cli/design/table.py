@@ -4,6 +4,8 @@ A table is rows x tasks; a *cell* is the list of scores one method gets on one t
 computed by a row function and cached as JSON in the run folder (``cells/table_1/eo_cd/<task>.json``)
 the moment it finishes, so a killed run continues where it stopped. The output is Markdown
 (mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table.
+Each cell also records the wall time it took, so a table built over several resumed runs still
+says what it cost.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ import io
 import json
 import math
 import re
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,21 +48,32 @@ def _cell_path(folder: Path, table: str, row: str, task: str) -> Path:
     return folder / "cells" / _slug(table) / _slug(row) / f"{task}.json"
 
 
-def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], list[float]]:
-    """Every cell of ``spec``, from the cache where present, else computed and cached."""
-    cells: dict[tuple[str, str], list[float]] = {}
+@dataclass(frozen=True)
+class Cell:
+    """One method's scores on one task, and the wall time computing them took (None: not recorded)."""
+
+    scores: list[float]
+    wall_s: float | None = None
+
+
+def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
+    """Every cell of ``spec``, from the cache where present, else computed, timed and cached."""
+    cells: dict[tuple[str, str], Cell] = {}
     todo = [(label, fn, task) for label, fn in spec.rows for task in spec.tasks]
     with console.progress(f"{spec.name}", len(todo)) as bar:
         for label, fn, task in todo:
             path = _cell_path(folder, spec.name, label, task)
             if path.exists():
-                cells[(label, task)] = json.loads(path.read_text())["scores"]
+                data = json.loads(path.read_text())
+                cells[(label, task)] = Cell(data["scores"], data.get("wall_s"))
             else:
                 bar.update(description=f"{spec.name}: {label} / {task}")
+                start = time.perf_counter()
                 scores = [float(s) for s in fn(task)]
+                wall_s = time.perf_counter() - start
                 with atomic_path(path) as tmp:
-                    tmp.write_text(json.dumps({"row": label, "task": task, "scores": scores}))
-                cells[(label, task)] = scores
+                    tmp.write_text(json.dumps({"row": label, "task": task, "scores": scores, "wall_s": wall_s}))
+                cells[(label, task)] = Cell(scores, wall_s)
             bar.advance()
     return cells
 
@@ -71,9 +85,17 @@ def _stats(scores: Sequence[float]) -> tuple[float, float, int]:
     return float(arr.mean()), float(arr.std()), len(arr)
 
 
-def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> str:
-    """The table as Markdown: mean +- std (n) per cell, the best mean per task in bold."""
-    best = {task: max(_stats(cells[(label, task)])[0] for label, _ in spec.rows) for task in spec.tasks}
+def wall_time_line(cells: dict[tuple[str, str], Cell]) -> str:
+    """What the cells cost: total wall minutes of the timed ones, and how many carry no time."""
+    timed = [c.wall_s for c in cells.values() if c.wall_s is not None]
+    line = f"Wall time of the cells: {sum(timed) / 60:.1f} min over {len(timed)} of {len(cells)} cells"
+    untimed = len(cells) - len(timed)
+    return line + (f"; {untimed} cached without a time." if untimed else ".")
+
+
+def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
+    """The table as Markdown: mean +- std (n) per cell, the best mean per task in bold, then the wall time."""
+    best = {task: max(_stats(cells[(label, task)].scores)[0] for label, _ in spec.rows) for task in spec.tasks}
     lines = [
         f"**{spec.name}**: {spec.caption}",
         "",
@@ -83,26 +105,29 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> s
     for label, _ in spec.rows:
         parts = []
         for task in spec.tasks:
-            mean, std, n = _stats(cells[(label, task)])
+            mean, std, n = _stats(cells[(label, task)].scores)
             text = f"{mean:.3f} ± {std:.3f} ({n})"
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {label} | " + " | ".join(parts) + " |")
+    lines += ["", wall_time_line(cells)]
     return "\n".join(lines) + "\n"
 
 
-def to_csv(spec: TableSpec, cells: dict[tuple[str, str], list[float]]) -> str:
-    """One line per cell: table, method, task, mean, std, n."""
+def to_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
+    """One line per cell: table, method, task, mean, std, n, wall_s (empty where not recorded)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["table", "method", "task", "mean", "std", "n"])
+    writer.writerow(["table", "method", "task", "mean", "std", "n", "wall_s"])
     for label, _ in spec.rows:
         for task in spec.tasks:
-            mean, std, n = _stats(cells[(label, task)])
-            writer.writerow([spec.name, label, task, f"{mean:.6g}", f"{std:.6g}", n])
+            cell = cells[(label, task)]
+            mean, std, n = _stats(cell.scores)
+            wall = "" if cell.wall_s is None else f"{cell.wall_s:.1f}"
+            writer.writerow([spec.name, label, task, f"{mean:.6g}", f"{std:.6g}", n, wall])
     return buf.getvalue()
 
 
-def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], list[float]], path: Path) -> Path:
+def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -> Path:
     """Grouped bars (one group per task, one bar per method) with std error bars."""
     import matplotlib
 
@@ -112,7 +137,7 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], list[float]], path: 
     fig, axes = plt.subplots(1, len(spec.tasks), figsize=(3.0 * len(spec.tasks), 3.2), squeeze=False)
     colors = plt.cm.tab10(np.arange(len(spec.rows)))
     for ax, task in zip(axes[0], spec.tasks):
-        stats = [_stats(cells[(label, task)]) for label, _ in spec.rows]
+        stats = [_stats(cells[(label, task)].scores) for label, _ in spec.rows]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
         ax.set_title(task)
         ax.set_xticks([])

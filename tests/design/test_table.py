@@ -29,6 +29,8 @@ def test_markdown_csv_png_structure(tmp_path):
     assert "**1.160 ± 0.080 (2)**" in md[5]
     rows = list(csv.DictReader(io.StringIO(out["csv"].read_text())))
     assert len(rows) == 4 and rows[0]["method"] == "none" and rows[0]["n"] == "2"
+    assert all(float(r["wall_s"]) >= 0.0 for r in rows)
+    assert md[-1].startswith("Wall time of the cells: ") and md[-1].endswith("over 4 of 4 cells.")
     assert out["png"].read_bytes()[:4] == b"\x89PNG"
     assert len(calls) == 4
 
@@ -41,6 +43,22 @@ def test_resume_uses_cached_cells(tmp_path):
     out = write_table(spec(again), tmp_path)
     assert again == [(1.0, "landing")]
     assert "1.140 ± 0.070 (2)" in out["md"].read_text()
+
+
+def test_cells_cached_without_a_time_are_counted_as_such(tmp_path):
+    import json
+
+    write_table(spec([]), tmp_path)
+    old = tmp_path / "cells" / "table_1" / "none" / "crawling.json"
+    data = json.loads(old.read_text())
+    assert data["wall_s"] >= 0.0
+    del data["wall_s"]  # a cell written before cells were timed
+    old.write_text(json.dumps(data))
+    out = write_table(spec([]), tmp_path)
+    assert out["md"].read_text().rstrip().endswith("over 3 of 4 cells; 1 cached without a time.")
+    rows = csv.DictReader(io.StringIO(out["csv"].read_text()))
+    none_crawling = next(r for r in rows if r["method"] == "none" and r["task"] == "crawling")
+    assert none_crawling["wall_s"] == "" and none_crawling["mean"] == "0.16"
 
 
 def test_select_rows_keeps_the_named_methods_only(tmp_path):
