@@ -1,7 +1,9 @@
 """Terminal output every stage shares: Rich progress bars and status lines, silent when asked.
 
 Progress and status go to stderr so that stdout stays clean for data (``inspect --json``, tables).
-They are silent under ``--quiet`` and when stderr is not a terminal; errors are always printed.
+Progress bars are drawn only on a terminal; status lines (what was written, the best score) also
+go to a redirected stderr, so a run logged to a file keeps its results. ``--quiet`` silences both;
+errors are always printed.
 """
 
 from __future__ import annotations
@@ -27,14 +29,14 @@ def set_quiet(quiet: bool) -> None:
 
 
 def is_quiet() -> bool:
-    """True when progress and status output is suppressed."""
+    """True when progress bars are suppressed: under ``--quiet`` or when stderr is not a terminal."""
     return _state["quiet"] or not err_console.is_terminal
 
 
 def status(message: str) -> None:
-    """Print one status line (stderr) unless quiet."""
-    if not is_quiet():
-        err_console.print(message)
+    """Print one status line (stderr, unwrapped when redirected) unless ``--quiet``."""
+    if not _state["quiet"]:
+        err_console.print(message, soft_wrap=not err_console.is_terminal)
 
 
 def error(message: str) -> None:

@@ -113,6 +113,10 @@ def test_cli_primitive_writes_robot_and_png(tmp_path):
     assert res.returncode == 0, res.stderr
     assert read_artifact(tmp_path / "r.h5", "robot").data["positions"].shape[0] > 100
     assert (tmp_path / "r.png").read_bytes()[:4] == b"\x89PNG"
+    # the status line reaches a redirected stderr (a logged run keeps what it wrote), unless --quiet
+    assert "wrote r.h5: " in res.stderr and " particles, " in res.stderr
+    quiet = _cli("--quiet", "robotize", "--primitive", "quadruped", "--task", "crawling", "-o", "q.h5", cwd=tmp_path)
+    assert quiet.returncode == 0 and "wrote" not in quiet.stderr
 
 
 def test_cli_open_mesh_exits_2_and_writes_nothing(tmp_path):
