@@ -432,7 +432,7 @@ def table_command(
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
                          tuple(r.strip() for r in rows.split(",") if r.strip()))
     for name, paths in written.items():
-        console.out_console.print(paths["md"].read_text())
+        typer.echo(paths["md"].read_text())  # verbatim Markdown: never wrapped or parsed as markup
         console.status(f"Table {name}: {paths['md']}, {paths['csv']}, {paths['png']}")
 
 

@@ -88,13 +88,16 @@ def _stats(scores: Sequence[float]) -> tuple[float, float, int]:
 def wall_time_line(cells: dict[tuple[str, str], Cell]) -> str:
     """What the cells cost: total wall minutes of the timed ones, and how many carry no time."""
     timed = [c.wall_s for c in cells.values() if c.wall_s is not None]
+    if not timed:
+        return f"Wall time of the cells: not recorded (all {len(cells)} were cached before cells were timed)."
     line = f"Wall time of the cells: {sum(timed) / 60:.1f} min over {len(timed)} of {len(cells)} cells"
     untimed = len(cells) - len(timed)
     return line + (f"; {untimed} cached without a time." if untimed else ".")
 
 
 def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
-    """The table as Markdown: mean +- std (n) per cell, the best mean per task in bold, then the wall time."""
+    """The table as Markdown: mean +- std (n) per cell (the value alone when n = 1), the best mean per
+    task in bold, then the wall time."""
     best = {task: max(_stats(cells[(label, task)].scores)[0] for label, _ in spec.rows) for task in spec.tasks}
     lines = [
         f"**{spec.name}**: {spec.caption}",
@@ -106,7 +109,7 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
         parts = []
         for task in spec.tasks:
             mean, std, n = _stats(cells[(label, task)].scores)
-            text = f"{mean:.3f} ± {std:.3f} ({n})"
+            text = f"{mean:.3f} ({n})" if n == 1 else f"{mean:.3f} ± {std:.3f} ({n})"  # best-of cells hold one value
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {label} | " + " | ".join(parts) + " |")
     lines += ["", wall_time_line(cells)]
