@@ -1,9 +1,9 @@
 """Terminal output every stage shares: Rich progress bars and status lines, silent when asked.
 
 Progress and status go to stderr so that stdout stays clean for data (``inspect --json``, tables).
-Progress bars are drawn only on a terminal; status lines (what was written, the best score) also
-go to a redirected stderr, so a run logged to a file keeps its results. ``--quiet`` silences both;
-errors are always printed.
+Progress bars and step announcements (:func:`step`) are drawn only on a terminal; status lines
+(:func:`status`: what was written, the best score) also go to a redirected stderr, so a run logged
+to a file keeps its results. ``--quiet`` silences all three; errors are always printed.
 """
 
 from __future__ import annotations
@@ -37,6 +37,13 @@ def status(message: str) -> None:
     """Print one status line (stderr, unwrapped when redirected) unless ``--quiet``."""
     if not _state["quiet"]:
         err_console.print(message, soft_wrap=not err_console.is_terminal)
+
+
+def step(message: str) -> None:
+    """Announce a step in progress (stderr), on a terminal only, like a progress bar: a redirected
+    run keeps its results (:func:`status`), not its chatter, and an error stays its only line."""
+    if not is_quiet():
+        err_console.print(message)
 
 
 def error(message: str) -> None:

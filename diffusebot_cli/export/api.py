@@ -85,7 +85,7 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
     if opts.png is not None and opts.png.suffix.lower() != ".png":
         raise DiffusebotError(f"{opts.png}: --png must end in .png")
     solid = load_solid(design)
-    console.status(f"meshing {design}")
+    console.step(f"meshing {design}")
     surface = surface_of(solid, from_particles=opts.from_particles)
     frame = ExportFrame.fit(surface, opts.size_mm, opts.scale)
     part = frame.mesh(surface)
@@ -111,7 +111,7 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
     if opts.lattice:
         from diffusebot_cli.export.lattice import voronoi_lattice
 
-        console.status(f"Voronoi lattice: spacing {opts.spacing_mm:g} mm, beams {opts.beam_mm:g} mm, shell {opts.shell_mm:g} mm")
+        console.step(f"Voronoi lattice: spacing {opts.spacing_mm:g} mm, beams {opts.beam_mm:g} mm, shell {opts.shell_mm:g} mm")
         lattice = voronoi_lattice(part, opts.spacing_mm, opts.beam_mm, opts.shell_mm, seed=opts.seed)
         printed = lattice.mesh
         manifest["lattice"] = lattice.record()
@@ -142,7 +142,7 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
     if opts.actuators is not None:
         from diffusebot_cli.export.regions import coloured_surface, split_regions
 
-        console.status("meshing actuator regions")
+        console.step("meshing actuator regions")
         regions = split_regions(surface, positions, actuator, solid.data["fibre"], frame)
         records = []
         for region in regions:
