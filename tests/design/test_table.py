@@ -56,15 +56,15 @@ def test_cells_cached_without_a_time_are_counted_as_such(tmp_path):
     old.write_text(json.dumps(data))
     out = write_table(spec([]), tmp_path)
     assert out["md"].read_text().rstrip().endswith("over 3 of 4 cells; 1 cached without a time.")
+    rows = csv.DictReader(io.StringIO(out["csv"].read_text()))  # read before the next write replaces it
+    none_crawling = next(r for r in rows if r["method"] == "none" and r["task"] == "crawling")
+    assert none_crawling["wall_s"] == "" and none_crawling["mean"] == "0.16"
     for cell in (tmp_path / "cells").rglob("*.json"):
         data = json.loads(cell.read_text())
         data.pop("wall_s", None)
         cell.write_text(json.dumps(data))
     untimed = write_table(spec([]), tmp_path)["md"].read_text().rstrip()
     assert untimed.endswith("not recorded (all 4 were cached before cells were timed).")
-    rows = csv.DictReader(io.StringIO(out["csv"].read_text()))
-    none_crawling = next(r for r in rows if r["method"] == "none" and r["task"] == "crawling")
-    assert none_crawling["wall_s"] == "" and none_crawling["mean"] == "0.16"
 
 
 def test_a_single_value_cell_shows_no_spread(tmp_path):
