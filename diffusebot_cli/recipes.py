@@ -103,7 +103,8 @@ class GrippingSetup(TaskSetup):
     """Gripping: lift an object below a two-finger gripper; metric vertical lift of the object."""
 
     object_size: list[float] = _f([0.03, 0.03, 0.03], "the gripped cube")
-    object_below: float = _f(0.08, "distance from the robot down to the object")
+    fingertip_height: float = _f(0.005, "height of the finger's lowest particle above the ground")
+    finger_gap: float = _f(0.005, "gap between the finger's inner side (beside the cube) and the cube")
     mirror_finger: bool = _f(True, "the second finger is a mirror copy of the designed one")
     glued_base: bool = _f(True, "the base is glued to the upper boundary")
 
@@ -221,10 +222,9 @@ class CodesignConfig:
 class BaselineConfig:
     """Baseline design representations co-optimised with the simulator (Table 2, appendix)."""
 
-    inits: int = _f(20, "random initialisations per baseline; the best one is kept (paper: 20)")
+    inits: int = _f(20, "random initialisations per baseline; the one whose final design scores best is kept (paper: 20)")
     steps: int = _f(0, "design/controller gradient steps per initialisation; 0: K x co-design times (co-design's budget)")
     threshold: float = _f(0.5, "occupancy below which a lattice site is not a particle")
-    occupancy_bias: float = _f(1.0, "added to the occupancy logit so near-zero initial outputs mean solid")
     stiffness_range: list[float] = _f([0.5, 2.0], "Young's modulus range as multiples of sim.youngs_modulus")
     lr_particle: float = _f(0.01, "design learning rate of the particle-based representation (paper: 0.01)")
     lr_voxel: float = _f(0.01, "design learning rate of the voxel-based representation (paper: 0.01)")

@@ -1,14 +1,17 @@
 # Recipe for the gripping task. `diffusebot recipe gripping` prints it resolved, with help text.
 task: gripping
 setup:
-  # Appendix: a 0.03 cube 0.08 below the gripper; the design is one finger in a 0.06 x 0.08 x 0.12
-  # workspace, the other is its mirror copy, the base is glued to the upper boundary; 2 groups along x
-  # (outer, inner), fibres parallel to gravity; (outer, inner) ramps (0, 0) -> (0, 1) over frames 0-50,
-  # then (1, 0) -> (0, 0) over frames 50-100.
-  workspace: [0.06, 0.08, 0.12]
+  # Appendix: a 0.03 cube below a parallel gripper; the design is one finger in a 0.06 x 0.08 x 0.12
+  # workspace whose base is glued to "the upper boundary in z", so 0.12 is its height: here (y up)
+  # 0.06 x 0.12 x 0.08. The other finger is its mirror copy. The finger is placed by its reach (tip
+  # above the ground, inner side beside the cube) rather than "0.08 underneath": docs/simulator.md.
+  # 2 groups along x (outer, inner), fibres parallel to gravity; (outer, inner) ramps (0, 0) -> (0, 1)
+  # over frames 0-50, then (1, 0) -> (0, 0) over frames 50-100.
+  workspace: [0.06, 0.12, 0.08]
   initial_velocity: [0.0, 0.0, 0.0]
   object_size: [0.03, 0.03, 0.03]
-  object_below: 0.08
+  fingertip_height: 0.005
+  finger_gap: 0.005
   mirror_finger: true
   glued_base: true
   actuator_groups: 2

@@ -34,7 +34,8 @@ def test_appendix_task_setup_numbers():
     seg = hurdle.controller.segments[0]
     assert (seg.start_frame, seg.end_frame, seg.end_values) == (0, 30, [1.0, 0.3])
     grip = load_recipe("gripping").setup
-    assert grip.workspace == [0.06, 0.08, 0.12] and grip.object_below == 0.08 and grip.mirror_finger
+    # the appendix's 0.06 x 0.08 x 0.12 with its base on "the upper boundary in z": 0.12 is the height
+    assert grip.workspace == [0.06, 0.12, 0.08] and grip.mirror_finger and grip.object_size == [0.03, 0.03, 0.03]
     assert [s.end_values for s in grip.controller.segments] == [[0.0, 1.0], [0.0, 0.0]]
     box = load_recipe("moving_box").setup
     assert box.workspace == [0.16, 0.06, 0.06] and box.actuator_axes == "y" and box.fibre_direction == [1, 0, 0]

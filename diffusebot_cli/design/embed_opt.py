@@ -13,6 +13,7 @@ condition; ``mode="text"`` fixes c to a prompt's embedding and trains nothing.
 
 from __future__ import annotations
 
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -25,6 +26,7 @@ import torch
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path, read_artifact, write_artifact
 from diffusebot_cli.design.buffer import Buffer
+from diffusebot_cli.design.cache_key import Parts, code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
 from diffusebot_cli.design.evaluate import Evaluator, evaluate_all
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.sampler import sample
@@ -74,8 +76,30 @@ def _load_adam_state(opt: torch.optim.Adam, params: list[torch.Tensor], saved: d
             }
 
 
-def save_state(path: Path, state: EmbedOptState, recipe: Recipe, *, seed: int, mode: str, prompt: str) -> Path:
-    """Write the run state atomically (the checkpoint of every epoch)."""
+def checkpoint_parts(
+    recipe: Recipe, *, seed: int, weights_sha256: str, prompt_embedding: np.ndarray | None
+) -> dict[str, str | int]:
+    """The parts of a checkpoint's content key: recipe, seed, prior weights, starting condition and
+    the scoring code (resuming across a simulator change would mix two simulators' scores)."""
+    return {
+        "recipe": recipe_hash(recipe),
+        "seed": seed,
+        "weights": weights_sha256,
+        "condition": condition_hash(prompt_embedding),
+        "code": code_hash(),
+    }
+
+
+def checkpoint_mismatch(path: Path, parts: Parts) -> str | None:
+    """None if the checkpoint at ``path`` was made from ``parts``, else the difference in words."""
+    saved = read_artifact(path, "embedding").attrs.get("content_key")
+    return key_mismatch(json.loads(saved) if saved else {}, parts)
+
+
+def save_state(
+    path: Path, state: EmbedOptState, recipe: Recipe, *, seed: int, mode: str, prompt: str, parts: Parts
+) -> Path:
+    """Write the run state atomically (the checkpoint of every epoch), keyed by ``parts``."""
     data: dict[str, np.ndarray] = {"embedding": state.embedding.astype(np.float32)}
     if len(state.buffer):
         data["buffer/points"] = state.buffer.points
@@ -91,7 +115,13 @@ def save_state(path: Path, state: EmbedOptState, recipe: Recipe, *, seed: int, m
         data,
         config=recipe_to_dict(recipe),
         seed=seed,
-        attrs={"task": recipe.task, "mode": mode, "prompt": prompt, "epochs_done": state.epochs_done},
+        attrs={
+            "task": recipe.task,
+            "mode": mode,
+            "prompt": prompt,
+            "epochs_done": state.epochs_done,
+            "content_key": json.dumps(key_record(**parts)),
+        },
     )
 
 
@@ -121,6 +151,7 @@ def run_embed_opt(
     evaluator_factory: Callable[[], Evaluator],
     *,
     model: torch.nn.Module,
+    weights_sha256: str,
     seed: int = 0,
     mode: str = "embedding",
     prompt_embedding: np.ndarray | None = None,
@@ -136,9 +167,11 @@ def run_embed_opt(
     ----------
     evaluator_factory : builds the evaluator that scores one sample (robotize + simulate).
     model : the prior; frozen except in ``finetune`` mode, where it is trained in place.
+    weights_sha256 : SHA-256 of the weights file ``model`` was loaded from (part of the checkpoint's key).
     mode : ``embedding`` (train c), ``finetune`` (train the prior) or ``text`` (c = prompt, no training).
     prompt_embedding : the condition of ``text`` mode (also the starting c of ``embedding`` mode if given).
-    resume : continue from the checkpoint at ``out``.
+    resume : continue from the checkpoint at ``out``; refused if it was made from another recipe,
+        seed, weights or condition.
     stop_after : stop after this many epochs in this call (a test's stand-in for a kill).
     """
     if mode not in MODES:
@@ -148,10 +181,14 @@ def run_embed_opt(
     cfg = recipe.embed_opt
     cond_dim = model.config.cond_dim
     schedule = Schedule.cosine()
+    parts = checkpoint_parts(recipe, seed=seed, weights_sha256=weights_sha256, prompt_embedding=prompt_embedding)
     if resume:
         if not out.exists():
             raise DiffusebotError(f"{out}: no checkpoint to resume")
-        state, seed = load_state(out, recipe, mode=mode)
+        state, _ = load_state(out, recipe, mode=mode)
+        stale = checkpoint_mismatch(out, parts)
+        if stale:
+            raise DiffusebotError(f"{out}: checkpoint was made with other settings ({stale}); resume with the same ones")
     else:
         start = np.zeros(cond_dim, np.float32) if prompt_embedding is None else np.asarray(prompt_embedding, np.float32)
         state = EmbedOptState(start, Buffer.empty(model.config.n_ctx))
@@ -231,7 +268,7 @@ def run_embed_opt(
             state.optimizer = _adam_state(opt, params) if opt is not None and mode == "embedding" else {}
             state.epochs_done += 1
             epochs_this_call += 1
-            save_state(out, state, recipe, seed=seed, mode=mode, prompt=prompt)
+            save_state(out, state, recipe, seed=seed, mode=mode, prompt=prompt, parts=parts)
             if mode == "finetune":
                 _save_finetuned(out, model, opt, state.epochs_done)
             bar.update(description=f"embed-opt {recipe.task}: mean {row['mean_score']:.4f} max {row['max_score']:.4f}")
@@ -341,6 +378,7 @@ def embed_opt_for_task(
         out,
         evaluator_factory(recipe, arch),
         model=model,
+        weights_sha256=weights_hash(recipe.prior.weights or None),
         seed=seed,
         mode=mode,
         prompt_embedding=prompt_embedding,

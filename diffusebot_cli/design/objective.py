@@ -103,13 +103,7 @@ class TaskObjective:
     def rollout(self, robot: Robot, solid: torch.Tensor | None = None):
         """The episode and trajectory of ``robot``, its designed particles at ``solid`` when given."""
         episode = self.task.build(robot_spec(robot), self.recipe, arch=self.arch)
-        x0 = None
-        if solid is not None:
-            dtype = episode.sim.torch_dtype
-            base = torch.from_numpy(episode.sim.initial_state()[:, 0:3]).to(dtype)
-            offset = torch.as_tensor(episode.offset, dtype=dtype)
-            # the designed particles follow the sample; other bodies (objects, base, a mirrored finger) stay put
-            x0 = torch.cat([solid.to(dtype) + offset, base[episode.n_robot :]])
+        x0 = None if solid is None else episode.initial_positions(solid)
         return episode, episode.run(x0=x0, controller=self.controller)
 
     def __call__(self, robot: Robot, solid: torch.Tensor) -> tuple[torch.Tensor, float]:

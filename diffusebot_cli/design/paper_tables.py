@@ -3,24 +3,28 @@
 Every row draws the same seeds (``seed + i`` for sample i, one sample per seed), so a sample of the
 "embedding optimisation" row and of the "+ co-design" row start from the same x_T, as the paper's
 sample-level comparison requires. Intermediate products (optimised embeddings, the finetuned
-prior, co-design runs) live in the table's run folder and are reused by every row that needs them.
+prior, co-design runs) live in the table's run folder and are reused by every row that needs them,
+each only while its content key (:mod:`~diffusebot_cli.design.cache_key`) matches this run's.
 """
 
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
+from diffusebot_cli.design.cache_key import code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
 from diffusebot_cli.design.codesign import codesign_for_task
-from diffusebot_cli.design.embed_opt import embed_opt_for_task, load_state
+from diffusebot_cli.design.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
 from diffusebot_cli.design.evaluate import evaluate_all
 from diffusebot_cli.design.objective import evaluator_factory
-from diffusebot_cli.design.table import TableSpec
+from diffusebot_cli.design.table import Row, TableSpec
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
@@ -45,16 +49,36 @@ class TableRun:
     def recipe(self, task: str) -> Recipe:
         return load_recipe(task, self.profile)
 
+    def key_parts(self, task: str, cond: np.ndarray | None, weights: Path | None = None) -> dict[str, str | int]:
+        """The key parts of ``n`` seeded samples of ``task`` from ``cond`` (a cell or a co-design result)."""
+        recipe = self.recipe(task)
+        return {
+            "recipe": recipe_hash(recipe),
+            "seed": self.seed,
+            "n": self.n,
+            "weights": weights_hash(weights or recipe.prior.weights or None),
+            "condition": condition_hash(cond),
+            "code": code_hash(),
+        }
+
     def embedding(self, task: str, mode: str = "embedding") -> Path:
-        """The run folder's embed-opt checkpoint for ``task`` (run, or resumed, to completion)."""
+        """The run folder's embed-opt checkpoint for ``task``, run (or resumed) to completion; one
+        made from another recipe, seed or prior is run afresh, never resumed."""
         out = self.folder / "embed-opt" / f"{task}-{mode}" / "embedding.h5"
         recipe = self.recipe(task)
-        if out.exists():
-            state, _ = load_state(out, recipe, mode=mode)
-            if state.epochs_done >= recipe.embed_opt.epochs:
+        parts = checkpoint_parts(
+            recipe, seed=self.seed, weights_sha256=weights_hash(recipe.prior.weights or None), prompt_embedding=None
+        )
+        resume = out.exists()
+        if resume:
+            stale = checkpoint_mismatch(out, parts)
+            if stale:
+                console.status(f"{out}: made from other content ({stale}); running embed-opt afresh")
+                resume = False
+            elif load_state(out, recipe, mode=mode)[0].epochs_done >= recipe.embed_opt.epochs:
                 return out
         embed_opt_for_task(
-            recipe, out, mode=mode, seed=self.seed, resume=out.exists(), workers=self.workers, ray_address=self.ray_address
+            recipe, out, mode=mode, seed=self.seed, resume=resume, workers=self.workers, ray_address=self.ray_address
         )
         return out
 
@@ -97,18 +121,40 @@ class TableRun:
         ``codesign/<task>.json`` beside the best design: Table 1's "EO + CD" row and Table 2's
         "DiffuseBot" row read the same samples, so co-design runs once per task."""
         cache = self.folder / "codesign" / f"{task}.json"
+        cond = self.optimised(task)
+        parts = self.key_parts(task, cond)
         if cache.exists():
             saved = json.loads(cache.read_text())
-            if saved["n"] == self.n and saved["seed"] == self.seed and saved["profile"] == self.profile:
+            stale = key_mismatch(saved, parts)
+            if stale is None:
                 return saved["scores"]
+            console.status(f"{cache}: made from other content ({stale}); running co-design afresh")
         _, outcomes = codesign_for_task(
-            self.recipe(task), cache.with_suffix(".h5"), cond=self.optimised(task), n=self.n, seed=self.seed,
+            self.recipe(task), cache.with_suffix(".h5"), cond=cond, n=self.n, seed=self.seed,
             workers=self.workers, ray_address=self.ray_address,
         )
         scores = [float(o.score) for o in outcomes]
         with atomic_path(cache) as tmp:
-            tmp.write_text(json.dumps({"n": self.n, "seed": self.seed, "profile": self.profile, "scores": scores}))
+            tmp.write_text(json.dumps({**key_record(**parts), "scores": scores}))
         return scores
+
+    def sample_row(
+        self, label: str, cond: Callable[[str], np.ndarray], weights: Callable[[str], Path | None] = lambda task: None
+    ) -> Row:
+        """A row of seeded samples from ``cond(task)`` under the prior ``weights(task)`` (None: the recipe's)."""
+        return Row(
+            label,
+            lambda task: self.sample_scores(task, cond(task), weights(task)),
+            lambda task: self.key_parts(task, cond(task), weights(task)),
+        )
+
+    def codesign_row(self, label: str, best_only: bool = False) -> Row:
+        """A row of the co-design samples' scores (or the best of them), keyed like their cache."""
+        return Row(
+            label,
+            lambda task: [max(self.codesign_scores(task))] if best_only else self.codesign_scores(task),
+            lambda task: self.key_parts(task, self.optimised(task)),
+        )
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
@@ -118,9 +164,9 @@ def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
         "Table 1",
         "physical utility with embedding optimisation (EO) and diffusion as co-design (CD)",
         (
-            ("none", lambda task: run.sample_scores(task, np.zeros(model_dim, np.float32))),
-            ("EO", lambda task: run.sample_scores(task, run.optimised(task))),
-            ("EO + CD", run.codesign_scores),
+            run.sample_row("none", lambda task: np.zeros(model_dim, np.float32)),
+            run.sample_row("EO", run.optimised),
+            run.codesign_row("EO + CD"),
         ),
         tasks,
     )
@@ -130,33 +176,36 @@ def table2(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
     """Table 2: the five baselines (best of their initialisations) and DiffuseBot (best of n samples)."""
     from diffusebot_cli.design.baselines import run_baseline
 
-    def baseline_row(method: str):
+    def baseline_row(method: str) -> Row:
         def fn(task: str) -> list[float]:
             recipe = run.recipe(task)
             result = run_baseline(method, recipe, seed=run.seed)
             return [float(result.score)]
 
-        return fn
+        # a baseline uses neither the prior, a condition nor n: only the recipe and seed key it
+        return Row(method, fn, lambda task: {"recipe": recipe_hash(run.recipe(task)), "seed": run.seed, "code": code_hash()})
 
-    rows = tuple((method, baseline_row(method)) for method in BASELINES)
-    rows += (("DiffuseBot", lambda task: [max(run.codesign_scores(task))]),)
+    rows = tuple(baseline_row(method) for method in BASELINES)
+    rows += (run.codesign_row("DiffuseBot", best_only=True),)
     return TableSpec("Table 2", "comparison with baselines (best of initialisations / samples)", rows, tasks)
 
 
 def table5(run: TableRun) -> TableSpec:
     """Table 5 (crawling): manual text vs finetuning the prior vs embedding optimisation."""
 
-    def finetuned(task: str) -> list[float]:
-        weights = run.embedding(task, mode="finetune").with_name("finetuned.safetensors")
-        return run.sample_scores(task, np.zeros(load_prior(weights)[0].config.cond_dim, np.float32), weights=weights)
+    def finetuned(task: str) -> Path:
+        return run.embedding(task, mode="finetune").with_name("finetuned.safetensors")
+
+    def null(task: str) -> np.ndarray:
+        return np.zeros(load_prior(finetuned(task))[0].config.cond_dim, np.float32)
 
     return TableSpec(
         "Table 5",
         "ablation on embedding optimisation (crawling): MT manual text, FT finetuning",
         (
-            ("MT", lambda task: run.sample_scores(task, embed_prompts([MANUAL_TEXT])[0])),
-            ("FT", finetuned),
-            ("EO", lambda task: run.sample_scores(task, run.optimised(task))),
+            run.sample_row("MT", lambda task: embed_prompts([MANUAL_TEXT])[0]),
+            run.sample_row("FT", null, finetuned),
+            run.sample_row("EO", run.optimised),
         ),
         ("crawling",),
     )
@@ -171,9 +220,9 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
         return spec
     key = lambda label: label.lower().replace(" ", "")  # noqa: E731
     wanted = {key(r) for r in rows}
-    kept = tuple((label, fn) for label, fn in spec.rows if key(label) in wanted)
+    kept = tuple(row for row in spec.rows if key(row.label) in wanted)
     if not kept:
-        names = ", ".join(label for label, _ in spec.rows)
+        names = ", ".join(row.label for row in spec.rows)
         raise DiffusebotError(f"--rows: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
     return TableSpec(spec.name, spec.caption, kept, spec.tasks)
 

@@ -2,7 +2,9 @@
 
 A table is rows x tasks; a *cell* is the list of scores one method gets on one task. Each cell is
 computed by a row function and cached as JSON in the run folder (``cells/table_1/eo_cd/<task>.json``)
-the moment it finishes, so a killed run continues where it stopped. The output is Markdown
+the moment it finishes, so a killed run continues where it stopped. A cell is keyed by the content
+its scores depend on (the row's key function, see :mod:`~diffusebot_cli.design.cache_key`): one
+cached from another seed, n, recipe, prior or condition is recomputed. The output is Markdown
 (mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table.
 Each cell also records the wall time it took, so a table built over several resumed runs still
 says what it cost.
@@ -19,23 +21,35 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
+from diffusebot_cli.design.cache_key import Parts, key_mismatch, key_record
 
 # row function: (task) -> scores of that method on that task
 RowFn = Callable[[str], Sequence[float]]
+# key function: (task) -> the parts of the content those scores depend on
+KeyFn = Callable[[str], Parts]
+
+
+class Row(NamedTuple):
+    """One method of a table: its label, row function and key function."""
+
+    label: str
+    scores: RowFn
+    key: KeyFn
 
 
 @dataclass(frozen=True)
 class TableSpec:
-    """A table's name, caption, and its rows as (label, row function) in display order."""
+    """A table's name, caption, and its rows in display order."""
 
     name: str
     caption: str
-    rows: tuple[tuple[str, RowFn], ...]
+    rows: tuple[Row, ...]
     tasks: tuple[str, ...]
 
 
@@ -57,23 +71,28 @@ class Cell:
 
 
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
-    """Every cell of ``spec``, from the cache where present, else computed, timed and cached."""
+    """Every cell of ``spec``: from the cache where its key matches, else computed, timed and cached."""
     cells: dict[tuple[str, str], Cell] = {}
-    todo = [(label, fn, task) for label, fn in spec.rows for task in spec.tasks]
+    todo = [(row, task) for row in spec.rows for task in spec.tasks]
     with console.progress(f"{spec.name}", len(todo)) as bar:
-        for label, fn, task in todo:
-            path = _cell_path(folder, spec.name, label, task)
-            if path.exists():
-                data = json.loads(path.read_text())
-                cells[(label, task)] = Cell(data["scores"], data.get("wall_s"))
+        for row, task in todo:
+            path = _cell_path(folder, spec.name, row.label, task)
+            parts = row.key(task)
+            saved = json.loads(path.read_text()) if path.exists() else None
+            stale = key_mismatch(saved, parts) if saved is not None else None
+            if saved is not None and stale is None:
+                cells[(row.label, task)] = Cell(saved["scores"], saved.get("wall_s"))
             else:
-                bar.update(description=f"{spec.name}: {label} / {task}")
+                if stale:
+                    console.status(f"{path}: cached from other content ({stale}); recomputing")
+                bar.update(description=f"{spec.name}: {row.label} / {task}")
                 start = time.perf_counter()
-                scores = [float(s) for s in fn(task)]
+                scores = [float(s) for s in row.scores(task)]
                 wall_s = time.perf_counter() - start
+                record = {"row": row.label, "task": task, **key_record(**parts), "scores": scores, "wall_s": wall_s}
                 with atomic_path(path) as tmp:
-                    tmp.write_text(json.dumps({"row": label, "task": task, "scores": scores, "wall_s": wall_s}))
-                cells[(label, task)] = Cell(scores, wall_s)
+                    tmp.write_text(json.dumps(record))
+                cells[(row.label, task)] = Cell(scores, wall_s)
             bar.advance()
     return cells
 
@@ -98,20 +117,20 @@ def wall_time_line(cells: dict[tuple[str, str], Cell]) -> str:
 def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
     """The table as Markdown: mean +- std (n) per cell (the value alone when n = 1), the best mean per
     task in bold, then the wall time."""
-    best = {task: max(_stats(cells[(label, task)].scores)[0] for label, _ in spec.rows) for task in spec.tasks}
+    best = {task: max(_stats(cells[(row.label, task)].scores)[0] for row in spec.rows) for task in spec.tasks}
     lines = [
         f"**{spec.name}**: {spec.caption}",
         "",
         "| method | " + " | ".join(spec.tasks) + " |",
         "|---|" + "---|" * len(spec.tasks),
     ]
-    for label, _ in spec.rows:
+    for row in spec.rows:
         parts = []
         for task in spec.tasks:
-            mean, std, n = _stats(cells[(label, task)].scores)
+            mean, std, n = _stats(cells[(row.label, task)].scores)
             text = f"{mean:.3f} ({n})" if n == 1 else f"{mean:.3f} ± {std:.3f} ({n})"  # best-of cells hold one value
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
-        lines.append(f"| {label} | " + " | ".join(parts) + " |")
+        lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
     lines += ["", wall_time_line(cells)]
     return "\n".join(lines) + "\n"
 
@@ -121,12 +140,12 @@ def to_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(["table", "method", "task", "mean", "std", "n", "wall_s"])
-    for label, _ in spec.rows:
+    for row in spec.rows:
         for task in spec.tasks:
-            cell = cells[(label, task)]
+            cell = cells[(row.label, task)]
             mean, std, n = _stats(cell.scores)
             wall = "" if cell.wall_s is None else f"{cell.wall_s:.1f}"
-            writer.writerow([spec.name, label, task, f"{mean:.6g}", f"{std:.6g}", n, wall])
+            writer.writerow([spec.name, row.label, task, f"{mean:.6g}", f"{std:.6g}", n, wall])
     return buf.getvalue()
 
 
@@ -140,12 +159,12 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     fig, axes = plt.subplots(1, len(spec.tasks), figsize=(3.0 * len(spec.tasks), 3.2), squeeze=False)
     colors = plt.cm.tab10(np.arange(len(spec.rows)))
     for ax, task in zip(axes[0], spec.tasks):
-        stats = [_stats(cells[(label, task)].scores) for label, _ in spec.rows]
+        stats = [_stats(cells[(row.label, task)].scores) for row in spec.rows]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
         ax.set_title(task)
         ax.set_xticks([])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
-    fig.legend(handles, [label for label, _ in spec.rows], loc="lower center", ncol=min(len(spec.rows), 6), fontsize=8)
+    fig.legend(handles, [row.label for row in spec.rows], loc="lower center", ncol=min(len(spec.rows), 6), fontsize=8)
     fig.suptitle(f"{spec.name}: {spec.caption}", fontsize=10)
     fig.tight_layout(rect=(0, 0.12, 1, 0.95))
     with atomic_path(path) as tmp:

@@ -47,6 +47,14 @@ def _strict_load(model: PointDiffusionTransformer, state: dict, source: Path) ->
     model.load_state_dict({k: v.float() for k, v in state.items()}, strict=True)
 
 
+def weights_file(weights: str | Path | None = None) -> Path:
+    """The file :func:`load_prior` reads for ``weights``: that path, or the shipped prior for None or empty."""
+    path = Path(weights) if weights else SHIPPED
+    if not path.is_file():
+        raise DiffusebotError(f"{path}: no such weights file")
+    return path
+
+
 def load_prior(weights: str | Path | None = None) -> tuple[PointDiffusionTransformer, dict]:
     """The prior model (eval mode, float32) and its metadata.
 
@@ -56,9 +64,7 @@ def load_prior(weights: str | Path | None = None) -> tuple[PointDiffusionTransfo
     Metadata keys: ``model`` (TransformerConfig dict), ``encoder``, ``source``, and for shipped
     weights ``step``, ``train_minutes``.
     """
-    path = Path(weights) if weights else SHIPPED
-    if not path.is_file():
-        raise DiffusebotError(f"{path}: no such weights file")
+    path = weights_file(weights)
     if path.suffix == ".safetensors":
         from safetensors import safe_open
         from safetensors.torch import load_file

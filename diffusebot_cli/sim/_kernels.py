@@ -73,6 +73,8 @@ class Kernels:
         self.grid_v_in = vec((S, g_cap))
         self.grid_m = ti.field(float, shape=(S, g_cap), needs_grad=True)
         self.grid_v_out = vec((S, g_cap))
+        # 1 where a node is in the stencil of a particle touching the ground (see ``p2g``)
+        self.grid_contact = ti.field(ti.i32, shape=(S, g_cap))
         self.act = ti.field(float, shape=N_ACT, needs_grad=True)
         # per-particle material, differentiable for design optimisation (baseline representations)
         self.mass = ti.field(float, shape=n_cap, needs_grad=True)
@@ -91,13 +93,16 @@ class Kernels:
         self.box_c = ti.Vector.field(3, float, shape=N_BOX)
         self.box_h = ti.Vector.field(3, float, shape=N_BOX)
         self.n_box = ti.field(ti.i32, shape=())
-        # scalars: dx, inv_dx, dt, p_vol, friction, strength, ground node index (as float), ground on
+        # scalars: dx, dt, p_vol, friction, strength; the ground's node row and height, and the
+        # distance above it within which a particle's centre touches it (half a particle spacing)
         self.dx = ti.field(float, shape=())
         self.dt = ti.field(float, shape=())
         self.p_vol = ti.field(float, shape=())
         self.friction = ti.field(float, shape=())
         self.strength = ti.field(float, shape=())
         self.ground_j = ti.field(ti.i32, shape=())
+        self.ground_y = ti.field(float, shape=())
+        self.contact_margin = ti.field(float, shape=())
         self.m_eps = ti.field(float, shape=())
 
     # ---------------------------------------------------------------- host <-> fields
@@ -200,6 +205,7 @@ class Kernels:
         for s, i in ti.ndrange(self.substeps, ncell):
             self.grid_v_in[s, i] = ti.Vector.zero(float, 3)
             self.grid_m[s, i] = 0.0
+            self.grid_contact[s, i] = 0
 
     @ti.kernel
     def stress(self, s: ti.i32, n: ti.i32):
@@ -243,10 +249,15 @@ class Kernels:
             # m v + A dpos_i with dpos_i = (offset_i - fx) dx, split so the per-node part
             # A offset_i (integer offsets known at compile time) is only additions
             mv = self.mass[p] * self.v[s, p] - dx * (aff @ fx)
+            # a particle whose centre is within half a spacing of the ground switches the ground on
+            # at its stencil's nodes (``grid_op``); the flag carries no gradient
+            touching = self.x[s, p][1] < self.ground_y[None] + self.contact_margin[None]
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
                 weight, idx = _stencil_node(w, base, dims, i, j, k)
                 self.grid_v_in[s, idx] += weight * (mv + dx * (aff @ ti.Vector([i, j, k], float)))
                 self.grid_m[s, idx] += weight * self.mass[p]
+                if touching:
+                    self.grid_contact[s, idx] = 1
 
     @ti.kernel
     def grid_op(self, s: ti.i32, ncell: ti.i32):
@@ -255,7 +266,6 @@ class Kernels:
             dt = self.dt[None]
             dx = self.dx[None]
             mu = self.friction[None]
-            gj = self.ground_j[None]
             m = self.grid_m[s, I]
             out = ti.Vector.zero(float, 3)
             # nodes at the far edge of a stencil get masses near float underflow: their velocity is
@@ -265,18 +275,23 @@ class Kernels:
                 j = (I // dims[2]) % dims[1]
                 k = I % dims[2]
                 v = self.grid_v_in[s, I] / m + dt * self.gravity[None]
-                if j <= gj:
+                # the ground node row acts only once a particle's centre is within half a spacing
+                # of the plane: applied to every node there, it caught a falling body a cell above
+                # the ground (a node's stencil reaches 1.5 cells)
+                if j <= self.ground_j[None] and self.grid_contact[s, I] != 0:
                     v = _coulomb(v, ti.Vector([0.0, 1.0, 0.0]), mu)
                 node = self.origin[None] + ti.Vector([i, j, k]) * dx
                 for b in ti.static(range(N_BOX)):
                     if b < self.n_box[None]:
                         q = ti.abs(node - self.box_c[b]) - self.box_h[b]
                         if q.max() <= 1e-3 * dx:  # tolerance: faces on grid nodes count as inside
-                            # inside the box: push out through the nearest face, except that nodes
-                            # within 1.5 cells of the top/bottom face use it: a stick only 2 cells
-                            # wide would otherwise brake a robot resting on it with side normals
+                            # inside the box: push out through the nearest face (the largest q), so
+                            # the sides block (a 3-cell hurdle did not); ties go to the top/bottom.
+                            # The top row and the one below it keep the top normal: a particle
+                            # resting on the top reaches that row, and side normals there braked
+                            # a block sliding on the 2-cell balancing stick (0.9 vs 3.8 mm travel)
                             ax = 1
-                            if q[1] < -1.5 * dx:
+                            if node[1] < self.box_c[b][1] + self.box_h[b][1] - 1.001 * dx:
                                 if q[0] > q[1] and q[0] >= q[2]:
                                     ax = 0
                                 elif q[2] > q[1] and q[2] > q[0]:

@@ -1,5 +1,6 @@
 """Algorithm 1 on a tiny prior and a stand-in analytic task: only c trains, and resume equals no kill."""
 
+import h5py
 import numpy as np
 import pytest
 import torch
@@ -26,16 +27,17 @@ def tiny_prior() -> PointDiffusionTransformer:
     return model
 
 
-def run(tmp_path, name, **kw):
-    recipe = load_recipe("crawling", "quick", SETTINGS)
-    return run_embed_opt(recipe, tmp_path / name / "embedding.h5", spread_factory, model=tiny_prior(), seed=3, **kw)
+def run(tmp_path, name, recipe=None, seed=3, weights_sha256="weights-a", **kw):
+    recipe = recipe or load_recipe("crawling", "quick", SETTINGS)
+    return run_embed_opt(recipe, tmp_path / name / "embedding.h5", spread_factory, model=tiny_prior(),
+                         weights_sha256=weights_sha256, seed=seed, **kw)
 
 
 def test_only_the_embedding_trains(tmp_path):
     model = tiny_prior()
     before = {k: v.clone() for k, v in model.state_dict().items()}
     recipe = load_recipe("crawling", "quick", SETTINGS)
-    state = run_embed_opt(recipe, tmp_path / "e.h5", spread_factory, model=model, seed=3)
+    state = run_embed_opt(recipe, tmp_path / "e.h5", spread_factory, model=model, weights_sha256="", seed=3)
     assert all(torch.equal(before[k], v) for k, v in model.state_dict().items())
     assert np.abs(state.embedding).sum() > 0  # c moved away from the null condition
     assert state.epochs_done == 4 and len(state.history["mean_score"]) == 4
@@ -68,8 +70,8 @@ def test_finetune_uses_its_own_learning_rate(tmp_path):
     moved = {}
     for lr in (1e-4, 1e-2):
         recipe = load_recipe("crawling", "quick", SETTINGS + [f"embed_opt.finetune_learning_rate={lr}"])
-        run_embed_opt(recipe, tmp_path / str(lr) / "embedding.h5", spread_factory, model=tiny_prior(), seed=3,
-                      mode="finetune")
+        run_embed_opt(recipe, tmp_path / str(lr) / "embedding.h5", spread_factory, model=tiny_prior(),
+                      weights_sha256="", seed=3, mode="finetune")
         weights = load_file(str(tmp_path / str(lr) / "finetuned.safetensors"))
         moved[lr] = max(float((weights[k] - v).abs().max()) for k, v in start.items())
     # an Adam step is at most about lr: 4 epochs x 2 steps move a weight by <= ~8 lr, whatever the c rate (0.05)
@@ -81,3 +83,19 @@ def test_text_mode_needs_a_prompt_and_resume_needs_a_checkpoint(tmp_path):
         run(tmp_path, "t", mode="text")
     with pytest.raises(DiffusebotError, match="no checkpoint to resume"):
         run(tmp_path, "none", resume=True)
+
+
+def test_resume_refuses_a_checkpoint_made_from_other_content(tmp_path):
+    run(tmp_path, "ck", stop_after=1)
+    for change, kw in (
+        ("seed 3 -> 4", {"seed": 4}),
+        ("weights weights-a -> weights-b", {"weights_sha256": "weights-b"}),
+        ("condition null -> ", {"prompt_embedding": np.ones(8, np.float32)}),
+        ("recipe ", {"recipe": load_recipe("crawling", "paper", SETTINGS)}),  # the same embed_opt section
+    ):
+        with pytest.raises(DiffusebotError, match=change):
+            run(tmp_path, "ck", resume=True, **kw)
+    with h5py.File(tmp_path / "ck" / "embedding.h5", "a") as fh:
+        del fh.attrs["content_key"]  # a checkpoint from before keys
+    with pytest.raises(DiffusebotError, match="no content key"):
+        run(tmp_path, "ck", resume=True)

@@ -1,23 +1,33 @@
-"""`table` on a stand-in setting: Markdown/CSV structure, bold best, resume from the cell cache, row selection."""
+"""`table` on a stand-in setting: Markdown/CSV structure, bold best, resume from the cell cache, row selection,
+and the content keys of cells, co-design results and the embed-opt runs the table reuses."""
 
 import csv
 import io
+import json
+from types import SimpleNamespace
 
+import h5py
+import numpy as np
 import pytest
 
+from diffusebot_cli.design import paper_tables
+from diffusebot_cli.design.buffer import Buffer
+from diffusebot_cli.design.cache_key import weights_hash
+from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState, checkpoint_parts, save_state
 from diffusebot_cli.design.paper_tables import select_rows
-from diffusebot_cli.design.table import TableSpec, write_table
+from diffusebot_cli.design.table import Row, TableSpec, compute_table, write_table
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.recipes import load_recipe
 
 
 def spec(calls):
-    def row(offset):
+    def row(label, offset):
         def fn(task):
             calls.append((offset, task))
             return [offset + len(task) * 0.01, offset + len(task) * 0.03]
-        return fn
+        return Row(label, fn, lambda task: {"offset": offset})
 
-    return TableSpec("Table 1", "stand-in", (("none", row(0.0)), ("EO", row(1.0))), ("crawling", "landing"))
+    return TableSpec("Table 1", "stand-in", (row("none", 0.0), row("EO", 1.0)), ("crawling", "landing"))
 
 
 def test_markdown_csv_png_structure(tmp_path):
@@ -68,7 +78,7 @@ def test_cells_cached_without_a_time_are_counted_as_such(tmp_path):
 
 
 def test_a_single_value_cell_shows_no_spread(tmp_path):
-    one = TableSpec("Table 2", "best of", (("particle", lambda task: [0.25]),), ("crawling",))
+    one = TableSpec("Table 2", "best of", (Row("particle", lambda task: [0.25], lambda task: {}),), ("crawling",))
     md = write_table(one, tmp_path)["md"].read_text().splitlines()
     assert md[4] == "| particle | 0.250 (1) |"
 
@@ -76,7 +86,7 @@ def test_a_single_value_cell_shows_no_spread(tmp_path):
 def test_select_rows_keeps_the_named_methods_only(tmp_path):
     calls = []
     only_eo = select_rows(spec(calls), ("eo",))
-    assert [label for label, _ in only_eo.rows] == ["EO"]
+    assert [row.label for row in only_eo.rows] == ["EO"]
     out = write_table(only_eo, tmp_path)
     assert {offset for offset, _ in calls} == {1.0}
     assert "| none |" not in out["md"].read_text()
@@ -86,10 +96,6 @@ def test_select_rows_keeps_the_named_methods_only(tmp_path):
 
 
 def test_codesign_scores_are_computed_once_per_task(tmp_path, monkeypatch):
-    from types import SimpleNamespace
-
-    from diffusebot_cli.design import paper_tables
-
     calls = []
 
     def fake_codesign(recipe, out, *, cond, n, seed, workers, ray_address):
@@ -104,3 +110,112 @@ def test_codesign_scores_are_computed_once_per_task(tmp_path, monkeypatch):
     assert calls == [("crawling", 3, 2)]
     paper_tables.TableRun(tmp_path, n=4, seed=2).codesign_scores("crawling")  # another n: run again
     assert calls[-1] == ("crawling", 4, 2)
+
+
+@pytest.fixture
+def content(tmp_path, monkeypatch):
+    """TableRun on stand-in content that a test can change: a weights file (only hashed, never
+    loaded) and the optimised embedding (no embed-opt runs)."""
+    state = SimpleNamespace(weights=tmp_path / "prior.safetensors", embedding=np.full(8, 0.5, np.float32),
+                            patch=monkeypatch)
+    state.weights.write_bytes(b"weights A")
+    monkeypatch.setattr(paper_tables.TableRun, "recipe",
+                        lambda self, task: load_recipe(task, self.profile, [f"prior.weights={state.weights}"]))
+    monkeypatch.setattr(paper_tables.TableRun, "optimised", lambda self, task: state.embedding)
+    return state
+
+
+BASE = {"seed": 0, "n": 1, "profile": "quick"}
+LAST = {"seed": 7, "n": 3, "profile": "paper"}
+# one change of content after another: (what changed, the TableRun settings, the change to the stand-in content)
+CHANGES = [
+    ("seed", {**BASE, "seed": 7}, None),
+    ("n", {**BASE, "seed": 7, "n": 3}, None),
+    ("profile", LAST, None),
+    ("weights", LAST, lambda c: c.weights.write_bytes(b"weights B")),  # the same path, other bytes
+    ("embedding", LAST, lambda c: setattr(c, "embedding", c.embedding + 1)),
+    ("code", LAST, lambda c: c.patch.setattr(paper_tables, "code_hash", lambda: "a fixed simulator")),
+]
+
+
+def test_a_cell_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, content):
+    computed = []
+
+    def fake_scores(self, task, cond, weights=None):
+        computed.append("EO" if cond.any() else "none")
+        return [float(self.seed)] * self.n
+
+    monkeypatch.setattr(paper_tables.TableRun, "sample_scores", fake_scores)
+
+    def table(settings):
+        computed.clear()
+        run = paper_tables.TableRun(tmp_path / "t", **settings)
+        cells = compute_table(select_rows(paper_tables.table1(run, ("crawling",)), ("none", "EO")), run.folder)
+        return set(computed), cells[("EO", "crawling")].scores
+
+    assert table(BASE) == ({"none", "EO"}, [0.0])
+    assert table(BASE) == (set(), [0.0])  # the same content: both cells reused
+    for name, settings, change in CHANGES:
+        if change:
+            change(content)
+        recomputed = {"EO"} if name == "embedding" else {"none", "EO"}  # the "none" row does not use the embedding
+        assert table(settings) == (recomputed, [7.0] * settings["n"]), name
+        assert table(settings) == (set(), [7.0] * settings["n"]), name
+    cell = tmp_path / "t" / "cells" / "table_1" / "none" / "crawling.json"
+    old = json.loads(cell.read_text())
+    assert set(old["parts"]) == {"recipe", "seed", "n", "weights", "condition", "code"}
+    cell.write_text(json.dumps({k: v for k, v in old.items() if k not in ("key", "parts")}))  # a cell from before keys
+    assert table(LAST)[0] == {"none"}
+
+
+def test_a_codesign_result_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, content):
+    calls = []
+
+    def fake_codesign(recipe, out, *, cond, n, seed, workers, ray_address):
+        calls.append((recipe.profile, n, seed, float(cond[0])))
+        return None, [SimpleNamespace(score=float(seed + i)) for i in range(n)]
+
+    monkeypatch.setattr(paper_tables, "codesign_for_task", fake_codesign)
+
+    def scores(settings):
+        return paper_tables.TableRun(tmp_path, **settings).codesign_scores("crawling")
+
+    assert scores(BASE) == scores(BASE) == [0.0] and len(calls) == 1
+    for i, (name, settings, change) in enumerate(CHANGES):
+        if change:
+            change(content)
+        for _ in range(2):  # run once, then reused
+            assert scores(settings) == [7.0 + s for s in range(settings["n"])] and len(calls) == i + 2, name
+    assert calls[-1] == ("paper", 3, 7, 1.5)
+    cache = tmp_path / "codesign" / "crawling.json"
+    cache.write_text(json.dumps({"n": 3, "seed": 7, "profile": "paper", "scores": [9.0]}))  # a result from before keys
+    assert scores(LAST) == [7.0, 8.0, 9.0] and len(calls) == len(CHANGES) + 2
+
+
+def test_the_table_runs_embed_opt_afresh_over_a_checkpoint_of_other_content(tmp_path, monkeypatch):
+    out = tmp_path / "embed-opt" / "crawling-embedding" / "embedding.h5"
+    recipe = load_recipe("crawling", "quick")
+
+    def checkpoint(epochs_done):
+        rng = np.random.default_rng(0)
+        buffer = Buffer(rng.normal(size=(2, 4, 3)).astype(np.float32), np.ones(2, np.float32), np.arange(2))
+        history = {c: [0.0] * epochs_done for c in HISTORY_COLUMNS}
+        parts = checkpoint_parts(recipe, seed=0, weights_sha256=weights_hash(None), prompt_embedding=None)
+        state = EmbedOptState(np.zeros(8, np.float32), buffer, epochs_done, history)
+        save_state(out, state, recipe, seed=0, mode="embedding", prompt="", parts=parts)
+
+    resumed = []
+    monkeypatch.setattr(paper_tables, "embed_opt_for_task", lambda recipe, out, *, resume, **kw: resumed.append(resume))
+    checkpoint(recipe.embed_opt.epochs)
+    paper_tables.TableRun(tmp_path).embedding("crawling")
+    assert resumed == []  # complete and of the same content: reused
+    for settings in ({"seed": 7}, {"profile": "paper"}):
+        paper_tables.TableRun(tmp_path, **settings).embedding("crawling")
+        assert resumed.pop() is False, settings  # run afresh, not resumed
+    checkpoint(1)
+    paper_tables.TableRun(tmp_path).embedding("crawling")
+    assert resumed.pop() is True  # the same content, unfinished: resumed
+    with h5py.File(out, "a") as fh:
+        del fh.attrs["content_key"]  # a checkpoint from before keys
+    paper_tables.TableRun(tmp_path).embedding("crawling")
+    assert resumed.pop() is False

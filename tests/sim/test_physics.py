@@ -4,7 +4,7 @@ import numpy as np
 import torch
 
 from diffusebot_cli.sim.lattice import particle_lattice
-from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, rollout
+from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, rollout
 
 DX = 0.01
 H = DX / 2
@@ -12,9 +12,9 @@ DT = 2e-4
 S = 17
 
 
-def scene(upper, gravity=(0.0, -9.8, 0.0), friction=0.5):
+def scene(upper, gravity=(0.0, -9.8, 0.0), friction=0.5, colliders=()):
     return Scene.around([0, 0, 0], upper, DX, dt=DT, substeps=S, friction=friction, actuation_strength=0.0,
-                        spacing=H, gravity=gravity)
+                        spacing=H, gravity=gravity, colliders=colliders)
 
 
 def block(lower, size, E=3e4, nu=0.3, rho=1e3, **kw):
@@ -70,6 +70,45 @@ def test_dropped_cube_comes_to_rest_and_stays_bounded():
     assert np.abs(pos[-1].mean(0)[[0, 2]] - p.x.mean(0)[[0, 2]]).max() < 0.01
 
 
+def test_dropped_cube_rests_on_the_ground_not_a_cell_above_it():
+    # A grid node on the ground reaches particles 1.5 cells above it: applied to every node of the
+    # ground row, it caught a falling cube with its bottom 9 mm (0.9 cells) up. The cube must come to
+    # rest as a cube placed on the ground does: bottom on the plane, centre where statics puts it.
+    def rest(y0):
+        p = block([0.1, y0, 0.04], [0.03, 0.03, 0.03])
+        pos, _ = run(Simulation(scene([0.25, 0.12, 0.11]), p), 150)
+        return pos[-1][:, 1].min() - H / 2, pos[-1][:, 1].mean()
+
+    for y0 in (0.03, 0.06):
+        bottom, centre = rest(y0)
+        assert abs(bottom) < 0.25 * DX, (y0, bottom)
+        assert abs(centre - rest(0.0)[1]) < 0.05 * DX, (y0, centre)
+
+
+def test_slider_is_stopped_by_a_box_three_cells_tall():
+    # a frictionless block sliding at 0.4 m/s into a 0.01 x 0.03 x 0.12 wall (the hurdle): nodes
+    # inside the wall take its nearest face's normal, so the side faces block it (it used to pass)
+    wall = Box((0.15, 0.015, 0.05), (0.005, 0.015, 0.06))
+    p = block([0.08, 0.0, 0.035], [0.02, 0.02, 0.03])
+    sim = Simulation(scene([0.3, 0.1, 0.12], friction=0.0, colliders=(wall,)), p)
+    pos, vel = run(sim, 100, np.tile([0.4, 0.0, 0.0], (p.n, 1)))
+    assert pos[:, :, 0].max() < 0.145 + DX  # the wall's left face, within the one cell of contact
+    assert vel[-1][:, 0].mean() < 0.0  # bounced back
+
+
+def test_block_slides_on_a_stick_two_cells_wide_as_coulomb_friction_says():
+    # the balancing stick (0.02 x 0.05 x 0.02): its top holds a block up, and the row of nodes below
+    # the top keeps the top normal, so side normals do not brake what slides on it: a block thrown
+    # at v = 0.2 m/s travels about v^2 / (2 mu g) = 4.1 mm under friction mu = 0.5
+    stick = Box((0.1, 0.025, 0.05), (0.01, 0.025, 0.01))
+    p = block([0.09, 0.05 + H / 2, 0.04], [0.02, 0.02, 0.02])
+    pos, _ = run(Simulation(scene([0.2, 0.12, 0.1], colliders=(stick,)), p), 60, np.tile([0.2, 0.0, 0.0], (p.n, 1)))
+    assert pos[-1][:, 1].min() > 0.05
+    assert abs(pos[-1][:, 1].mean() - p.x[:, 1].mean()) < 0.1 * DX
+    travel = pos[-1][:, 0].mean() - p.x[:, 0].mean()
+    assert 0.5 * 4.1e-3 < travel < 1.5 * 4.1e-3
+
+
 def test_clamped_bar_axial_period_matches_quarter_wave():
     # a bar along x glued at x = 0, no gravity, nu = 0 (1D wave speed c = sqrt(E / rho));
     # fundamental axial mode of a fixed-free bar: period 4 L / c
@@ -91,6 +130,27 @@ def test_clamped_bar_axial_period_matches_quarter_wave():
     period = float(np.mean(np.diff(ups)))
     want = 4 * L / np.sqrt(E / rho)
     assert abs(period - want) / want < 0.10, (period, want)
+
+
+def test_positive_actuation_contracts_along_the_fibre():
+    # SoftZoo's muscle adds tension s a (F d)(F d)^T along the fibre d: a free bar with fibres along
+    # x shortens in x under a > 0 and lengthens under a < 0 (a reversed sign passes no task test)
+    p = block([0.05, 0.05, 0.04], [0.06, 0.02, 0.02])
+    p.actuator[:] = 0
+    p.fibre[:] = [1.0, 0.0, 0.0]
+    sc = Scene.around([0, 0, 0], [0.16, 0.12, 0.1], DX, dt=DT, substeps=S, friction=0.5,
+                      actuation_strength=1e4, spacing=H, gravity=(0.0, 0.0, 0.0))
+    sim = Simulation(sc, p)
+
+    def length(a):
+        with torch.no_grad():
+            traj = rollout(sim, lambda f, t, st: torch.tensor([a]), 20)
+        x = traj.positions()[-1][:, 0].double().numpy()
+        return np.ptp(x)
+
+    rest = np.ptp(p.x[:, 0])
+    assert length(0.5) < 0.97 * rest
+    assert length(-0.5) > 1.01 * rest
 
 
 def test_particles_leaving_the_grid_fail_the_rollout_cleanly():

@@ -45,6 +45,22 @@ def test_hurdling_metric_is_signed_travel_toward_the_obstacle():
     assert ep.info["obstacle"].center[0] > 0.07  # the obstacle is ahead, along +x
 
 
+def test_a_robot_pushed_into_the_hurdle_does_not_pass_through_it():
+    # lower than the hurdle, thrown at it at 1 m/s with no actuation: it must stop at its near face
+    robot = robots.split(robots.box([0.04, 0.025, 0.04], H), 0)
+    ep = get_task("hurdling").build(robot, load_recipe("hurdling"), arch="cpu")
+    obstacle = ep.info["obstacle"]
+    near_face = obstacle.center[0] - obstacle.half[0]
+    start = ep.sim.particles.x[:, 0].max()
+    v0 = torch.tensor([[1.0, 0.0, 0.0]]).expand(ep.sim.n, 3)
+    with torch.no_grad():
+        traj = ep.run(v0=v0, controller=SequenceController(np.zeros((100, 2))))
+    x = traj.positions()[:, :, 0]
+    assert not traj.failed
+    assert float(x.max()) > near_face - 0.01 > start  # it did reach the hurdle
+    assert float(x.max()) < near_face + 0.01  # within the one cell of grid contact, never beyond
+
+
 def test_gripping_closing_fingers_lift_the_cube():
     finger = robots.split(robots.box([0.02, 0.08, 0.04], H), 0)
     lift, _, ep = score("gripping", finger)
@@ -52,6 +68,34 @@ def test_gripping_closing_fingers_lift_the_cube():
     assert lift > 2e-3
     assert abs(rest) < 1e-3
     assert ep.sim.particles.glued.any() and (ep.sim.particles.body == 1).any()
+
+
+def test_both_gripping_fingers_carry_the_design_gradient():
+    # the mirrored finger starts at the designed one reflected through x = 0 and, differentiably,
+    # follows it: d loss / d design must include what the right finger feels
+    finger = robots.split(robots.box([0.02, 0.06, 0.04], H), 0)
+    ep = get_task("gripping").build(finger, load_recipe("gripping"), arch="cpu")
+    n = ep.n_robot
+    solid = torch.from_numpy(finger.positions).to(ep.sim.torch_dtype).requires_grad_(True)
+    x0 = ep.initial_positions(solid)
+    start = torch.from_numpy(ep.sim.particles.x).to(x0.dtype)
+    assert torch.allclose(x0.detach(), start, atol=1e-6)
+    weights = torch.randn(n, 3, dtype=x0.dtype)
+    (x0[n : 2 * n] * weights).sum().backward()
+    assert torch.allclose(solid.grad, weights * torch.tensor([-1.0, 1.0, 1.0], dtype=x0.dtype))
+
+    def grad(mirror_follows: bool) -> torch.Tensor:
+        s = solid.detach().clone().requires_grad_(True)
+        x = ep.initial_positions(s)
+        if not mirror_follows:
+            x = torch.cat([x[:n], x[n:].detach()])
+        traj = ep.run(x0=x, frames=8)
+        cube = torch.from_numpy(ep.sim.particles.body == 1)
+        traj.positions()[-1][cube, 1].mean().backward()
+        return s.grad
+
+    both, left_only = grad(True), grad(False)
+    assert (both - left_only).norm() > 0.1 * left_only.norm()
 
 
 def test_moving_box_moves_the_box():

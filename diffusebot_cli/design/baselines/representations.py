@@ -15,6 +15,16 @@ the M x (2 + A) raw design values are parameterised:
 Coordinate features (implicit, cppn): x, y, z in the local workspace frame, the distances to the
 workspace centre on the xy, xz and yz planes, and the radius, all divided by the largest
 half-extent of the workspace so they lie in about [-1, 1].
+
+Random start: every parameter is drawn N(0, 1) from the initialisation's generator; for the four
+logit-based representations (particle, voxel, implicit, cppn) :func:`centre_occupancy` then
+offsets the occupancy logit so that the median lattice site sits exactly at the occupancy
+threshold, so a start occupies half the sites in the pattern of its random parameters
+(independent sites for particle, blobs of the voxel size for voxel, smooth random fields for
+implicit and cppn). Without the offset, the implicit and cppn outputs' N(0, 1) biases dominate:
+11 and 16 of 40 starts on crawling's quick lattice were a full workspace block or (near) empty.
+DiffAqua's start is the barycentre of its basis solids under random weights (on average 18% of a
+cubic workspace's sites with the default basis).
 """
 
 from __future__ import annotations
@@ -62,16 +72,15 @@ class Lattice:
 class Head:
     """Raw channels -> design: occupancy sigmoid, log-interpolated stiffness, membership softmax.
 
-    ``occupancy_bias`` is added to the occupancy logit so that a representation's near-zero
-    initial output means "mostly solid" (an empty initial robot gives the simulator nothing).
+    ``offset`` is a constant added to the occupancy logit (set once, by :func:`centre_occupancy`).
     Stiffness is ``E0 * lo * (hi / lo) ** sigmoid(raw)``, so raw 0 gives ``E0 * sqrt(lo * hi)``.
     """
 
-    def __init__(self, youngs_modulus: float, stiffness_range: tuple[float, float], occupancy_bias: float):
-        self.e0, (self.lo, self.hi), self.bias = float(youngs_modulus), stiffness_range, float(occupancy_bias)
+    def __init__(self, youngs_modulus: float, stiffness_range: tuple[float, float]):
+        self.e0, (self.lo, self.hi), self.offset = float(youngs_modulus), stiffness_range, 0.0
 
     def __call__(self, raw: torch.Tensor, occupancy: torch.Tensor | None = None) -> Design:
-        occ = torch.sigmoid(raw[:, 0] + self.bias) if occupancy is None else occupancy
+        occ = torch.sigmoid(raw[:, 0] + self.offset) if occupancy is None else occupancy
         stiff = self.e0 * self.lo * (self.hi / self.lo) ** torch.sigmoid(raw[:, 1])
         member = torch.softmax(raw[:, 2:], dim=1) if raw.shape[1] > 2 else raw[:, 2:]
         return Design(occ, stiff, member)
@@ -87,8 +96,23 @@ class Representation(nn.Module):
         self.lattice, self.n_groups, self.head = lattice, int(n_groups), head
         self.channels = 2 + self.n_groups
 
-    def forward(self) -> Design:
+    def logits(self) -> torch.Tensor:
+        """(M, 2 + A) raw design values of the sites, before the head."""
         raise NotImplementedError
+
+    def forward(self) -> Design:
+        return self.head(self.logits())
+
+
+def centre_occupancy(rep: Representation, threshold: float) -> None:
+    """Offset ``rep``'s occupancy logit so that its median site has occupancy ``threshold``.
+
+    After this, half the lattice sites (the upper half of the logits, ties aside) are particles,
+    whatever the random parameters' overall level.
+    """
+    with torch.no_grad():
+        median = float(rep.logits()[:, 0].median())
+    rep.head.offset = math.log(threshold / (1 - threshold)) - median
 
 
 class ParticleRep(Representation):
@@ -101,8 +125,8 @@ class ParticleRep(Representation):
         m = len(lattice.positions)
         self.raw = nn.Parameter(init_std * torch.randn((m, self.channels), generator=generator, dtype=DTYPE))
 
-    def forward(self) -> Design:
-        return self.head(self.raw)
+    def logits(self) -> torch.Tensor:
+        return self.raw
 
 
 class VoxelRep(Representation):
@@ -121,9 +145,9 @@ class VoxelRep(Representation):
         unit = torch.as_tensor(lattice.positions / (w / 2), dtype=DTYPE).clamp(-1, 1)  # workspace -> [-1, 1]^3
         self.register_buffer("grid", unit.reshape(1, -1, 1, 1, 3), persistent=False)
 
-    def forward(self) -> Design:
+    def logits(self) -> torch.Tensor:
         values = F.grid_sample(self.raw, self.grid, mode="bilinear", align_corners=True)  # trilinear in 5-D
-        return self.head(values.reshape(self.channels, -1).T)
+        return values.reshape(self.channels, -1).T
 
 
 class ImplicitRep(Representation):
@@ -139,8 +163,8 @@ class ImplicitRep(Representation):
         self.net = nn.Sequential(nn.Linear(7, hidden), nn.Tanh(), nn.Linear(hidden, self.channels)).to(DTYPE)
         _init_normal(self.net, generator)
 
-    def forward(self) -> Design:
-        return self.head(self.net(self.inputs))
+    def logits(self) -> torch.Tensor:
+        return self.net(self.inputs)
 
 
 def _gaussian(x: torch.Tensor) -> torch.Tensor:
@@ -178,12 +202,12 @@ class CPPNRep(Representation):
         self.blocks = [(fn, slice(int(a), int(b))) for fn, a, b in zip(CPPN_ACTIVATIONS.values(), edges[:-1], edges[1:])]
         _init_normal(self, generator)
 
-    def forward(self) -> Design:
+    def logits(self) -> torch.Tensor:
         h = self.inputs
         for linear in self.hidden:
             pre = linear(h)
             h = torch.cat([fn(pre[:, block]) for fn, block in self.blocks], dim=1)
-        return self.head(self.out(h))
+        return self.out(h)
 
 
 def _init_normal(module: nn.Module, generator: torch.Generator) -> None:

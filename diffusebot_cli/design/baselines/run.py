@@ -3,14 +3,26 @@ gradients (paper Sec. 3.2 "Comparison with baselines", appendix "baselines").
 
 Budget: as many simulator gradient steps per initialisation as diffusion as co-design takes
 (K = ``codesign.mcmc_steps`` at each of ``codesign_times``), unless ``baseline.steps`` sets it;
-``baseline.inits`` random initialisations, the best kept. The design uses Adam at the method's
-learning rate (0.01 particle/voxel, 0.001 implicit/cppn); the controller starts as the task's
-prescribed one and uses Adam at ``codesign.gamma`` (Table 4), as Eq. 7 does in co-design.
+``baseline.inits`` random initialisations. The design uses Adam at the method's learning rate
+(0.01 particle/voxel, 0.001 implicit/cppn); the controller starts as the task's prescribed one and
+uses Adam at ``codesign.gamma`` (Table 4), as Eq. 7 does in co-design.
+
+Start: a random design, not a workspace block (``representations.py``): the logit-based
+representations occupy half the lattice sites, DiffAqua is a random barycentre of its basis solids
+(redrawn when it holds no particle, :func:`build_representation`).
 
 Each step simulates the thresholded design (``materialize``) with the controller, scores it
 with the task metric, and takes one gradient step of the task loss; a last forward-only run
-scores the final design. An initialisation's result is its best-scoring (design, controller)
-pair among those it simulated, so the reported score is one the written design achieves.
+scores the final design.
+
+Reported design: an initialisation's result is its final design, the one after its last gradient
+step, with the controller it was simulated with and that simulation's score (as DiffuseBot reports
+its final samples, not its best intermediate ones). A step fails when its design has no particle or
+its rollout fails or gives a non-finite score or loss; a failed step gives no gradient, so the initialisation
+stops there and reports its last step that did not fail (``BaselineResult.init_steps`` records
+which step each initialisation reports, and ``failure`` why the reported one stopped early). The
+run reports the initialisation whose final design scores best (the paper: the best of 20 random
+initialisations).
 """
 
 from __future__ import annotations
@@ -27,6 +39,7 @@ import torch
 
 from diffusebot_cli.design.baselines.diffaqua import DiffAquaRep
 from diffusebot_cli.design.baselines.representations import (
+    DTYPE,
     CPPNRep,
     Head,
     ImplicitRep,
@@ -35,6 +48,7 @@ from diffusebot_cli.design.baselines.representations import (
     ParticleRep,
     Representation,
     VoxelRep,
+    centre_occupancy,
     materialize,
 )
 from diffusebot_cli.design.codesign import codesign_times
@@ -65,22 +79,39 @@ def n_groups(recipe: Recipe) -> int:
     return int(recipe.setup.actuator_groups) if recipe.setup.controller.kind != "none" else 0
 
 
+DIFFAQUA_REDRAWS = 100
+
+
 def build_representation(method: str, recipe: Recipe, lattice: Lattice, generator: torch.Generator) -> Representation:
-    """A freshly (randomly) initialised representation of ``method``."""
+    """A freshly (randomly) initialised representation of ``method``, never an empty design.
+
+    The logit-based ones are centred (half the sites are particles). A DiffAqua start with no
+    site above the threshold (a thin barycentre on a coarse lattice) redraws its barycentric
+    weights from ``generator``, up to :data:`DIFFAQUA_REDRAWS` times.
+    """
     cfg = recipe.baseline
-    head = Head(recipe.sim.youngs_modulus, tuple(cfg.stiffness_range), cfg.occupancy_bias)
+    head = Head(recipe.sim.youngs_modulus, tuple(cfg.stiffness_range))
     a = n_groups(recipe)
-    if method == "particle":
-        return ParticleRep(lattice, a, head, generator)
-    if method == "voxel":
-        return VoxelRep(lattice, a, head, generator, voxel=cfg.voxel_particles * particle_spacing(recipe))
-    if method == "implicit":
-        return ImplicitRep(lattice, a, head, generator)
-    if method == "cppn":
-        return CPPNRep(lattice, a, head, generator)
+    check_method(method)
     if method == "diffaqua":
-        return DiffAquaRep(lattice, a, head, generator, shapes=tuple(cfg.diffaqua_shapes), points=cfg.diffaqua_points)
-    raise DiffusebotError(f"--method: unknown baseline {method!r} (expected one of {', '.join(METHODS)})")
+        aqua = DiffAquaRep(lattice, a, head, generator, shapes=tuple(cfg.diffaqua_shapes), points=cfg.diffaqua_points)
+        for _ in range(DIFFAQUA_REDRAWS):
+            with torch.no_grad():
+                if (aqua().occupancy >= cfg.threshold).any():
+                    return aqua
+                aqua.weight_logits.copy_(torch.randn(aqua.weight_logits.shape, generator=generator, dtype=DTYPE))
+        raise DiffusebotError(f"diffaqua: no random barycentre has a lattice site above baseline.threshold="
+                              f"{cfg.threshold} ({DIFFAQUA_REDRAWS} draws)")
+    if method == "particle":
+        rep: Representation = ParticleRep(lattice, a, head, generator)
+    elif method == "voxel":
+        rep = VoxelRep(lattice, a, head, generator, voxel=cfg.voxel_particles * particle_spacing(recipe))
+    elif method == "implicit":
+        rep = ImplicitRep(lattice, a, head, generator)
+    else:
+        rep = CPPNRep(lattice, a, head, generator)
+    centre_occupancy(rep, cfg.threshold)
+    return rep
 
 
 def design_lr(method: str, recipe: Recipe) -> float:
@@ -127,15 +158,17 @@ class Simulator(Protocol):
 
 @dataclass
 class BaselineResult:
-    """The best initialisation's design, its controller and score, and the run's record."""
+    """The reported initialisation's final design, its controller and score, and the run's record."""
 
     method: str
     robot: Robot
     controller: Controller | None
     score: float
-    history: dict[str, np.ndarray]  # the best initialisation's per-step t, score (and loss)
-    init_scores: list[float] = field(default_factory=list)
+    history: dict[str, np.ndarray]  # the reported initialisation's per-step t, score (and loss)
+    init_scores: list[float] = field(default_factory=list)  # each initialisation's reported score
+    init_steps: list[int] = field(default_factory=list)  # the step each reports; ``steps`` unless it failed
     steps: int = 0
+    failure: str = ""  # why the reported initialisation stopped before ``steps``; "" when it did not
 
 
 def _init_seed(seed: int, i: int) -> int:
@@ -152,7 +185,8 @@ def run_baseline(
     simulator: Simulator | None = None,
     arch: str = "auto",
 ) -> BaselineResult:
-    """Co-optimise ``method``'s design and the controller from ``inits`` random starts; keep the best.
+    """Co-optimise ``method``'s design and the controller from ``inits`` random starts; report the
+    start whose final design scores best.
 
     Parameters
     ----------
@@ -170,16 +204,12 @@ def run_baseline(
         simulator = TaskSimulator(recipe, arch=arch)
     lattice = workspace_lattice(recipe)
     steps = baseline_steps(recipe)
-    best: BaselineResult | None = None
-    init_scores = []
-    for i in range(inits):
-        result = _one_init(method, recipe, lattice, simulator, steps, _init_seed(seed, i),
-                           None if progress is None else (lambda s, sc, i=i: progress(i, s, sc)))
-        init_scores.append(result.score)
-        if best is None or result.score > best.score:
-            best = result
-    assert best is not None
-    best.init_scores = init_scores
+    results = [_one_init(method, recipe, lattice, simulator, steps, _init_seed(seed, i),
+                         None if progress is None else (lambda s, sc, i=i: progress(i, s, sc)))
+               for i in range(inits)]
+    best = max(results, key=lambda r: r.score)  # the first of equals
+    best.init_scores = [r.score for r in results]
+    best.init_steps = [r.init_steps[0] for r in results]
     return best
 
 
@@ -192,7 +222,9 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
     if controller is not None and recipe.codesign.gamma > 0:
         control_opt = torch.optim.Adam(controller.parameters(), lr=recipe.codesign.gamma)
     scores, losses = [], []
-    best_score, best_robot, best_ctrl = -math.inf, None, None
+    # (step, score, robot, controller) of the last step that did not fail; step 0's if it failed
+    reported: tuple[int, float, Robot, Controller | None] | None = None
+    failure = ""
     for step in range(steps + 1):
         final = step == steps
         mat = materialize(rep(), recipe.baseline.threshold)
@@ -203,13 +235,15 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
             outcome = simulator(robot, mat, controller, grad=not final)
         scores.append(outcome.score)
         losses.append(math.nan if outcome.loss is None else float(outcome.loss.detach()))
-        if outcome.score > best_score or best_robot is None:
-            best_score, best_robot = outcome.score, robot
-            best_ctrl = copy.deepcopy(controller)
+        if outcome.loss is not None or reported is None:  # the controller copied before this step's update
+            reported = (step, outcome.score, robot, copy.deepcopy(controller))
         if progress is not None:
             progress(step, outcome.score)
-        if final or outcome.loss is None:
-            break  # done, or a failed rollout that gives no gradient to move on with
+        if outcome.loss is None:
+            failure = f"step {step}: {outcome.failure}"
+            break  # a failed step gives no gradient to move on with
+        if final:
+            break
         design_opt.zero_grad(set_to_none=True)
         if control_opt is not None:
             control_opt.zero_grad(set_to_none=True)
@@ -218,19 +252,25 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
         if controller is not None:
             params += list(controller.parameters())
         if not all(p.grad is None or torch.isfinite(p.grad).all() for p in params):
-            break  # a NaN/Inf simulator gradient would poison Adam's moments: keep the best so far
+            # a NaN/Inf gradient would poison Adam's moments: this step's design is the last sound one
+            failure = f"step {step}: non-finite simulator gradient"
+            break
         design_opt.step()
         if control_opt is not None:
             control_opt.step()
+    assert reported is not None
+    step, score, robot, ctrl = reported
     history = {"t": np.arange(len(scores), dtype=np.int32), "score": np.asarray(scores, dtype=np.float32)}
     if all(math.isfinite(v) for v in losses):  # artifacts hold no NaN: a failed step has no loss
         history["loss"] = np.asarray(losses, dtype=np.float32)
-    return BaselineResult(method, best_robot, best_ctrl, float(best_score), history, steps=steps)
+    return BaselineResult(method, robot, ctrl, float(score), history, init_steps=[step], steps=steps, failure=failure)
 
 
 def write_baseline(path: Path, result: BaselineResult, recipe: Recipe, *, seed: int) -> Path:
-    """The best design as a ``design`` artifact (attrs ``method``, ``score``, ``controller_kind``, ``init_scores``)."""
+    """The reported design as a ``design`` artifact (attrs ``method``, ``score``, ``controller_kind``,
+    ``init_scores``, ``init_steps``, ``failure``)."""
     attrs = {"inits": len(result.init_scores), "init_scores": np.asarray(result.init_scores, dtype=np.float64),
-             "steps": result.steps, "threshold": recipe.baseline.threshold}
+             "init_steps": np.asarray(result.init_steps, dtype=np.int64), "steps": result.steps,
+             "failure": result.failure, "threshold": recipe.baseline.threshold}
     return write_design(path, result.robot, result.controller, result.score, recipe, method=result.method, seed=seed,
                         history=result.history, attrs=attrs)

@@ -60,6 +60,20 @@ class Episode:
     n_robot: int  # the first n_robot particles are the designed robot (as given, after placement)
     offset: np.ndarray  # workspace frame -> scene frame translation of the designed robot
     info: dict[str, Any] = field(default_factory=dict)
+    # particles n_robot..2 n_robot mirror the designed ones through this x plane (gripping's finger)
+    mirror_x: float | None = None
+
+    def initial_positions(self, designed: torch.Tensor) -> torch.Tensor:
+        """(N, 3) scene-frame start of every particle, with the designed robot at ``designed``
+        (workspace frame, differentiable): a mirrored copy follows it, other bodies stay put."""
+        dtype = self.sim.torch_dtype
+        rest = torch.from_numpy(self.sim.initial_state()[:, 0:3]).to(dtype)
+        placed = designed.to(dtype) + torch.as_tensor(self.offset, dtype=dtype)
+        parts = [placed]
+        if self.mirror_x is not None:
+            flip = torch.tensor([-1.0, 1.0, 1.0], dtype=dtype)
+            parts.append(placed * flip + torch.tensor([2 * self.mirror_x, 0.0, 0.0], dtype=dtype))
+        return torch.cat(parts + [rest[len(parts) * self.n_robot :]])
 
     def run(
         self,

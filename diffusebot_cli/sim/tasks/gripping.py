@@ -1,12 +1,17 @@
-"""Gripping: a 0.03 cube rests on the ground below a two-finger gripper; metric: the cube's
-vertical lift y_H - y_0 (appendix; signed, so a dropped or pushed-down cube scores below zero).
+"""Gripping: a 0.03 cube rests on the ground between the two fingers of a parallel gripper;
+metric: the cube's vertical lift y_H - y_0 (appendix; signed, so a pushed-down cube scores below
+zero).
 
-The designed robot is one finger (0.06 x 0.08 x 0.12 workspace) placed left of the cube; the other
-finger is its mirror copy through the cube's centre plane. Both hang from a glued base slab (and
-their top layer of particles is glued to it). "0.08 underneath the robot" is read as: the glued
-top of the fingers is 0.08 above the cube's centre. Each finger's 2 k-means groups along x become
-channel 0 (outer) and channel 1 (inner), shared by both fingers, matching the prescription's
-(outer, inner) actuation pairs."""
+The designed robot is one finger; the other is its mirror copy through the cube's centre plane
+(x = 0). Both hang from a glued base slab (their top layer of particles is glued to it). The
+appendix's finger workspace 0.06 x 0.08 x 0.12 has its base "glued to the upper boundary in z",
+so its 0.12 side is the vertical one: in this frame (y up) the workspace is 0.06 (x, towards the
+cube) x 0.12 (y) x 0.08 (z). "0.08 underneath the robot" cannot hold for every sample once the
+sample's own proportions fix the finger's height (uniform scaling), so the finger is placed by
+its reach instead: its lowest particle ``fingertip_height`` above the ground, and its inner side,
+where it faces the cube, ``finger_gap`` from the cube's face. Every finger then reaches the cube
+(docs/simulator.md, "Gripping"). Each finger's 2 k-means groups along x become channel 0 (outer)
+and channel 1 (inner), shared by both fingers, matching the prescription's (outer, inner) pairs."""
 
 from __future__ import annotations
 
@@ -30,6 +35,20 @@ from diffusebot_cli.sim.tasks.base import (
 )
 
 
+def finger_offset(positions: np.ndarray, setup, spacing: float) -> np.ndarray:
+    """Workspace -> scene translation of the left finger: tip ``fingertip_height`` above the
+    ground, inner side ``finger_gap`` left of the cube (centred at x = 0, resting on the ground),
+    and the whole finger left of the mirror plane x = 0 by at least half the gap."""
+    size = np.asarray(setup.object_size, float)
+    lo, hi = positions.min(0), positions.max(0)
+    dy = setup.fingertip_height - lo[1]
+    cube_top = size[1] + 0.5 * spacing
+    facing = positions[:, 1] + dy <= cube_top + setup.finger_gap  # the part beside the cube
+    inner = positions[facing, 0].max()
+    dx = min(-size[0] / 2 - setup.finger_gap - inner, -setup.finger_gap / 2 - hi[0])
+    return np.array([dx, dy, -(lo[2] + hi[2]) / 2])
+
+
 class Gripping(Task):
     name = "gripping"
 
@@ -41,19 +60,17 @@ class Gripping(Task):
         cube_c = np.array([0.0, size[1] / 2 + 0.5 * h, 0.0])
         # left finger: its outer group has the smaller x, so order ascending -> 0 outer, 1 inner
         robot = order_groups_by(robot, 0, descending=False)
-        p = robot.positions
-        lo, hi = p.min(0), p.max(0)
-        top = cube_c[1] + st.object_below
-        gap = h
-        offset = np.array([cube_c[0] - size[0] / 2 - gap - hi[0], top - hi[1], cube_c[2] - (lo[2] + hi[2]) / 2])
+        offset = finger_offset(robot.positions, st, h)
         left = robot_particles(robot, recipe, offset)
-        # the topmost layer of the finger is clamped to the base
-        left.glued = left.x[:, 1] > top - 1.5 * h
+        top = left.x[:, 1].max()
+        left.glued = left.x[:, 1] > top - 1.5 * h  # the topmost layer of the finger is clamped to the base
         parts = [left]
+        mirror_x = None
         if st.mirror_finger:
+            mirror_x = float(cube_c[0])
             right = robot_particles(robot, recipe, offset)
             right.x = right.x.copy()
-            right.x[:, 0] = 2 * cube_c[0] - right.x[:, 0]
+            right.x[:, 0] = 2 * mirror_x - right.x[:, 0]
             right.fibre = right.fibre * np.array([-1.0, 1.0, 1.0])
             right.glued = left.glued.copy()
             parts.append(right)
@@ -62,14 +79,14 @@ class Gripping(Task):
         if st.glued_base:
             base_c = np.array([(flo[0] + fhi[0]) / 2, top + 1.5 * h, (flo[2] + fhi[2]) / 2])
             base_size = np.array([fhi[0] - flo[0], 2 * h, fhi[2] - flo[2]])
-            base = cube_particles(base_c, base_size, recipe, body=0, glued=True)
-            parts.append(base)
+            parts.append(cube_particles(base_c, base_size, recipe, body=0, glued=True))
         cube = cube_particles(cube_c, size, recipe, body=1)
         allp = Particles.concat(parts + [cube])
         plo, phi = allp.x.min(0), allp.x.max(0)
         scene = make_scene(recipe, plo - [0.02, 0, 0.02], phi + [0.02, 0.02, 0.02])
         return Episode(self.name, sim_for(recipe, scene, allp, arch), frames,
-                       default_controller(robot, recipe, frames), len(p), offset)
+                       default_controller(robot, recipe, frames), len(robot.positions), offset,
+                       mirror_x=mirror_x)
 
     def lift(self, traj, ep: Episode) -> torch.Tensor:
         mask = ep.sim.particles.body == 1

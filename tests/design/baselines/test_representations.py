@@ -1,5 +1,5 @@
-"""Each baseline representation: a valid robot from its initial parameters, finite nonzero
-gradients, the occupancy threshold, and the structure the appendix prescribes."""
+"""Each baseline representation: a valid, non-block robot from its initial parameters, finite
+nonzero gradients, the occupancy threshold, and the structure the appendix prescribes."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ from diffusebot_cli.design.baselines.representations import (
     materialize,
 )
 from diffusebot_cli.design.baselines.run import (
+    DIFFAQUA_REDRAWS,
     METHODS,
     baseline_steps,
     build_representation,
@@ -26,6 +27,7 @@ from diffusebot_cli.design.baselines.run import (
 )
 from diffusebot_cli.design.codesign import codesign_times
 from diffusebot_cli.design.design_file import write_design
+from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
 
 TINY = ["setup.workspace=[0.03, 0.03, 0.03]", "baseline.diffaqua_points=64",
@@ -74,6 +76,45 @@ def test_gradient_is_finite_and_nonzero(method, recipe):
     assert all(g is not None for g in grads)
     flat = torch.cat([g.reshape(-1) for g in grads])
     assert torch.isfinite(flat).all() and flat.abs().max() > 0
+
+
+def occupied_fraction(method: str, recipe, seed: int) -> float:
+    """Fraction of the workspace lattice's sites a random start of ``method`` makes particles."""
+    lattice = workspace_lattice(recipe)
+    with torch.no_grad():
+        occ = build_representation(method, recipe, lattice, torch.Generator().manual_seed(seed))().occupancy
+    return float((occ >= recipe.baseline.threshold).double().mean())
+
+
+@pytest.mark.parametrize("threshold", [0.3, 0.5, 0.7])
+@pytest.mark.parametrize("method", ["particle", "voxel", "implicit", "cppn"])
+def test_random_start_occupies_half_the_sites(method, threshold):
+    recipe = load_recipe("crawling", profile="quick", overrides=[f"baseline.threshold={threshold}"])
+    for seed in range(3):
+        fraction = occupied_fraction(method, recipe, seed)
+        print(f"{method} threshold {threshold} seed {seed}: occupied fraction {fraction:.4f}")
+        assert 0.2 < fraction < 0.8  # not a workspace block, not empty
+        assert abs(fraction - 0.5) <= 2 / 16**3  # the median site sits at the threshold (ties aside)
+
+
+def test_random_diffaqua_start_is_a_barycentre_not_a_block():
+    recipe = load_recipe("crawling", profile="quick")  # the default basis of 8 solids
+    fraction = occupied_fraction("diffaqua", recipe, 0)
+    print(f"diffaqua seed 0: occupied fraction {fraction:.4f}")
+    assert 0.05 < fraction < 0.5
+
+
+def test_empty_diffaqua_start_is_redrawn():
+    recipe = load_recipe("crawling", overrides=["setup.workspace=[0.03, 0.03, 0.03]"])
+    lattice = workspace_lattice(recipe)
+    head = build_representation("particle", recipe, lattice, torch.Generator().manual_seed(0)).head
+    with torch.no_grad():  # seed 4's first barycentre is too thin for this 6^3 lattice
+        first = DiffAquaRep(lattice, 4, head, torch.Generator().manual_seed(4))().occupancy
+        drawn = build_representation("diffaqua", recipe, lattice, torch.Generator().manual_seed(4))().occupancy
+    assert not (first >= 0.5).any() and (drawn >= 0.5).any()
+    never = load_recipe("crawling", overrides=TINY + ["baseline.threshold=0.99"])  # above the kernel's ceiling
+    with pytest.raises(DiffusebotError, match=rf"no random barycentre .* \({DIFFAQUA_REDRAWS} draws\)"):
+        build_representation("diffaqua", never, workspace_lattice(never), torch.Generator().manual_seed(0))
 
 
 def test_different_seeds_give_different_designs(recipe):
