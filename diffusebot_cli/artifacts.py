@@ -93,6 +93,9 @@ SCHEMA: dict[str, dict[str, DatasetSpec]] = {
         "history/score": _opt("float32", ("H",), "task score of the design at each history entry"),
         "history/loss": _opt("float32", ("H",), "task loss of the design at each history entry"),
         "history/x0_hat": _opt("float32", ("H", "P", 3), "the predicted clean sample at each co-design step"),
+        "history/score_term": _opt("float32", ("H",), "co-design: RMS of Eq. 6's score term, mean over the K steps"),
+        "history/physics_term": _opt("float32", ("H",), "co-design: RMS of Eq. 6's physics term (kappa g, capped)"),
+        "history/control_change": _opt("float32", ("H",), "co-design: Eq. 7's relative controller change over K steps"),
     },
 }
 

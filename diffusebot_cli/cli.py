@@ -374,7 +374,9 @@ def baseline_command(
     inits: Annotated[
         int | None, typer.Option("--inits", help="random initialisations, best kept (default: baseline.inits)")
     ] = None,
-    arch: Annotated[str, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda")] = "auto",
+    arch: Annotated[
+        str | None, typer.Option("--arch", help="Taichi backend: auto, cpu or cuda (default: the recipe's)")
+    ] = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write (.h5)")] = Path("design.h5"),
     recipe: RecipeOpt = None,
     profile: ProfileOpt = "quick",

@@ -194,6 +194,10 @@ class EmbedOptConfig:
     samples_per_epoch: int = _f(60, "new samples generated per epoch")
     train_iters_per_epoch: int = _f(1, "gradient steps on c per epoch")
     top_k: int = _f(6, "best samples retained by Filter beside the newest")
+    train_on: str = _f(
+        "topk", "Eq. 5's training samples: topk (the Filter's top_k best, as the paper) or weighted (all of D, "
+        "drawn with probability softmax of the z-scored task scores)"
+    )
     batch_size: int = _f(6, "batch size of the Eq. 5 objective")
     learning_rate: float = _f(1e-3, "Adam learning rate for c")
     finetune_learning_rate: float = _f(
@@ -210,10 +214,13 @@ class CodesignConfig:
     t_min: int = _f(0, "smallest diffusion time with co-design steps")
     delta_t: int = _f(50, "diffusion time between co-design steps")
     mcmc_steps: int = _f(5, "K, Langevin steps per co-design step")
-    sigma_scale: float = _f(1e-4, "MCMC variance sigma^2 = sigma_scale * beta_t (Table 4: 1e-4 beta)")
-    kappa: float = _f(1e4, "ratio of the simulator gradient to the denoiser score")
+    sigma_scale: float = _f(
+        0.1, "MCMC variance sigma^2 = sigma_scale * beta_t of the sampled schedule (Table 4 has 1e-4, under which "
+        "a physics term of epsilon's size moves x_t by ~1e-5 per step: docs/RESULTS.md)"
+    )
+    kappa: float = _f(1e4, "weight of the simulator gradient in Eq. 6 (Table 4), before renorm_scale caps it")
     gamma: float = _f(0.01, "controller learning rate (Eq. 7); 0 for passive tasks")
-    renorm_scale: float = _f(10.0, "gradient renormalisation scale matching it to epsilon's magnitude")
+    renorm_scale: float = _f(10.0, "cap on the physics term's RMS, in units of epsilon's RMS (Table 4's renorm scale)")
     reset_controller: bool = _f(False, "reset the controller at each diffusion step instead of inheriting it")
     finetune_steps: int = _f(0, "controller fine-tuning steps after sampling")
 
@@ -415,6 +422,8 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.prior.precision in ("bf16", "fp32"), "prior.precision must be bf16 or fp32"),
         (recipe.embed_opt.top_k <= recipe.embed_opt.buffer_size, "embed_opt.top_k must not exceed embed_opt.buffer_size"),
         (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
+        (recipe.embed_opt.top_k >= 1, "embed_opt.top_k must be at least 1"),
+        (recipe.embed_opt.train_on in ("topk", "weighted"), "embed_opt.train_on must be topk or weighted"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),
         (recipe.codesign.t_min <= recipe.codesign.t_max, "codesign.t_min must not exceed codesign.t_max"),
         (recipe.codesign.delta_t > 0, "codesign.delta_t must be positive"),

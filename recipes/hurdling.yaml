@@ -35,7 +35,7 @@ profiles:
       t_min: 0
       delta_t: 50
       mcmc_steps: 5
-      sigma_scale: 1.0e-4
+      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
       kappa: 1.0e+4
       gamma: 0.001
       renorm_scale: 10.0
@@ -60,7 +60,7 @@ profiles:
       t_min: 0
       delta_t: 100
       mcmc_steps: 2
-      sigma_scale: 1.0e-4
+      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
       kappa: 1.0e+4
       gamma: 0.001
       renorm_scale: 10.0

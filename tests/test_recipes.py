@@ -52,7 +52,10 @@ def test_tables_3_and_4_in_paper_profile():
         assert (r.embed_opt.buffer_size, r.embed_opt.top_k) == (buffer, top_k)
         assert r.embed_opt.min_buffer_size == r.embed_opt.samples_per_epoch == 60 and r.embed_opt.batch_size == 6
         assert (r.codesign.t_max, r.codesign.delta_t, r.codesign.mcmc_steps) == (t_max, delta_t, k)
-        assert r.codesign.kappa == 1e4 and r.codesign.renorm_scale == 10 and r.codesign.sigma_scale == 1e-4
+        assert r.codesign.kappa == 1e4 and r.codesign.renorm_scale == 10
+        # Table 4's sigma 1e-4 beta would leave x_t still under a physics term capped at 10 eps:
+        # the measured choice, stated in the recipes and docs/RESULTS.md
+        assert r.codesign.sigma_scale == 0.1
     assert load_recipe("crawling", "paper").codesign.gamma == 0.01
     assert load_recipe("gripping", "paper").codesign.gamma == 0.001
 

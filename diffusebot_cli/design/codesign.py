@@ -6,15 +6,21 @@ The prior's sampler runs from x_T. At the diffusion times t_max, t_max - delta_t
     x0_hat  = (x_t - sqrt(1 - abar_t) eps_hat) / sqrt(abar_t)                     (Eq. 4)
     g       = dL/dx_t = dL/dsolid . dsolid/dx0_hat . dx0_hat/dx_t                  (Sec. 2.3)
             (simulator -> Gaussian-kernel map -> 1/sqrt(abar_t), eps held fixed)
-    x_t    <- x_t + sigma^2/2 (score(x_t) - kappa * renorm(g)) + sigma z            (Eq. 6)
+    x_t    <- x_t + sigma^2/2 (score(x_t) - cap(kappa g)) + sigma z              (Eq. 6)
     phi    <- phi - gamma * Adam(dL/dphi)                                           (Eq. 7)
 
 with score(x_t) = -eps_hat / sqrt(1 - abar_t) (the denoiser's score, Eq. 12-13, of which Eq. 6
-writes the epsilon form), renorm(g) = g scaled to ``renorm_scale`` times the RMS of eps_hat (so
-the simulator gradient has epsilon's magnitude, Table 4 "renorm scale"), and the MCMC variance
-sigma^2 = sigma_scale * beta_t (Table 4's "10^-4 beta", a step proportional to beta_t as in the
-ULA samplers the paper follows). The controller step descends the loss (Eq. 7 writes the
-ascent form of the same update) with Adam, whose normalised steps make gamma a learning rate.
+writes the epsilon form) and the physics term kappa g capped at ``renorm_scale`` times the RMS of
+eps_hat (Table 4's kappa = 1e4 and renorm scale 10: the appendix sets them so the two terms are
+"roughly in the similar magnitude"). The simulator gradient's RMS varies by 100x across steps
+(7e-4 to 7e-2 per point on crawling), so kappa g mostly hits the cap and the physics term is
+about 10 eps in RMS against the score term's 1.5-3.5 eps at t = 400-100; it used to be rescaled to
+10 eps and then multiplied by kappa, 5e4 times the score term. The MCMC variance is
+sigma^2 = sigma_scale * beta_t, with beta_t the sampled schedule's (the respaced step that reaches
+t, ``prior.steps`` of them, not the 1,024-step schedule's). Every co-design step records the RMS
+of both terms (``CodesignStep.score_term``, ``physics_term``). The controller step descends the
+loss (Eq. 7 writes the ascent form of the same update) with Adam, whose normalised steps make
+gamma a learning rate.
 
 Langevin noise comes from its own generator, so the sampler's random stream is untouched: with
 kappa = 0 and gamma = 0 co-design is off and the result equals the plain sampler's for the seed.
@@ -59,12 +65,16 @@ Robotizer = Callable[[np.ndarray], Robot]
 
 @dataclass
 class CodesignStep:
-    """One co-design step: the diffusion time, the design before it, and its loss and score."""
+    """One co-design step: the diffusion time, the design before it, its loss and score, and the
+    mean RMS over its K Langevin steps of Eq. 6's score term and physics term (kappa renorm(g))."""
 
     t: int
     x0_hat: np.ndarray
     loss: float
     score: float
+    score_term: float = math.nan
+    physics_term: float = math.nan
+    control_change: float = math.nan  # Eq. 7's K steps: |phi_after - phi_before| / |phi_before|
 
 
 @dataclass
@@ -85,6 +95,30 @@ def check_codesign(cfg: CodesignConfig) -> None:
         raise DiffusebotError(f"codesign.delta_t must be positive, got {cfg.delta_t}")
     if cfg.kappa < 0 or cfg.gamma < 0:
         raise DiffusebotError("codesign.kappa and codesign.gamma must not be negative")
+
+
+GRADIENTS = ("true", "flipped", "random")
+
+
+def placebo_gradient(g: torch.Tensor, mode: str, generator: torch.Generator) -> torch.Tensor:
+    """``g`` itself, its negative, or a random direction of the same norm (the placebo benchmark)."""
+    if mode == "flipped":
+        return -g
+    if mode == "random":
+        r = torch.randn(g.shape, generator=generator, dtype=g.dtype)
+        return r * (g.norm() / r.norm().clamp_min(1e-30))
+    return g
+
+
+def _flat(params: Sequence[torch.Tensor]) -> torch.Tensor:
+    return torch.cat([p.detach().flatten() for p in params]) if params else torch.zeros(0)
+
+
+def sampled_beta(sampled: Schedule, t: int) -> float:
+    """beta of the sampled (respaced) step that reaches original timestep ``t``: the step from the
+    sampled timestep above it down to the largest one at or below ``t``."""
+    idx = int(np.searchsorted(sampled.timesteps, t, side="right")) - 1
+    return float(sampled.betas[max(idx, 0)])
 
 
 def codesign_times(cfg: CodesignConfig) -> list[int]:
@@ -119,16 +153,22 @@ class _DesignStepper:
         if self.control_opt is not None:
             self.control_opt.step()
 
-    def langevin(self, x_t: torch.Tensor, eps: torch.Tensor, abar: float, beta: float, grad_xt: torch.Tensor) -> torch.Tensor:
-        """One step of Eq. 6 on a single sample (P, C)."""
+    def langevin(
+        self, x_t: torch.Tensor, eps: torch.Tensor, abar: float, beta: float, grad_xt: torch.Tensor
+    ) -> tuple[torch.Tensor, float, float]:
+        """One step of Eq. 6 on a single sample (P, C); returns x_t and the RMS of the score term
+        and of the physics term."""
         cfg = self.cfg
         sigma2 = cfg.sigma_scale * beta
-        g_rms = grad_xt.pow(2).mean().sqrt()
-        eps_rms = eps.pow(2).mean().sqrt()
-        renormed = grad_xt * (cfg.renorm_scale * eps_rms / g_rms) if g_rms > 0 else grad_xt
         score = -eps / math.sqrt(1.0 - abar)
+        physics = cfg.kappa * grad_xt
+        cap = cfg.renorm_scale * eps.pow(2).mean().sqrt()
+        physics_rms = physics.pow(2).mean().sqrt()
+        if physics_rms > cap:
+            physics = physics * (cap / physics_rms)
         z = torch.randn(x_t.shape, generator=self.noise)
-        return x_t + 0.5 * sigma2 * (score - cfg.kappa * renormed) + math.sqrt(sigma2) * z
+        step = x_t + 0.5 * sigma2 * (score - physics) + math.sqrt(sigma2) * z
+        return step, float(score.pow(2).mean().sqrt()), float(physics.pow(2).mean().sqrt())
 
 
 def run_codesign(
@@ -141,6 +181,7 @@ def run_codesign(
     seed: int,
     extra: Sequence[tuple[torch.Tensor, float]] = (),
     post_hoc: bool = False,
+    gradient: str = "true",
 ) -> CodesignResult:
     """Sample one design with diffusion as co-design (or with the same budget after sampling).
 
@@ -152,14 +193,20 @@ def run_codesign(
     seed : seeds the sampler (x_T and its noise) and, separately, the Langevin noise.
     extra : further (condition, scale) pairs, e.g. human text feedback composed with c.
     post_hoc : run plain sampling, then the same number of simulator-gradient steps on x0 (ablation).
+    gradient : ``true``; or a placebo of the same norm, ``flipped`` (-g) or ``random`` (a random
+        direction), for ``benchmarks/codesign_placebo.py``.
     """
     cfg = recipe.codesign
     check_codesign(cfg)
+    if gradient not in GRADIENTS:
+        raise DiffusebotError(f"gradient must be one of {', '.join(GRADIENTS)}, got {gradient!r}")
     schedule = Schedule.cosine()
+    sampled = schedule.respaced(recipe.prior.steps)
     active = (cfg.kappa > 0 or cfg.gamma > 0) and cfg.mcmc_steps > 0
     times = codesign_times(cfg)
     pending = list(times)
     noise = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 1]).generate_state(1)[0]))
+    placebo = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 2]).generate_state(1)[0]))
     stepper = _DesignStepper(cfg, objective, robotize, recipe.robotize.kernel_alpha, noise)
     conds = ([cond] if cond is not None else []) + [c for c, _ in extra]
     scales = ([recipe.prior.guidance_scale] if cond is not None else []) + [s for _, s in extra]
@@ -171,8 +218,10 @@ def run_codesign(
     def design_steps(t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
         """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
         abar = float(schedule.alpha_bar[t])
-        beta = float(schedule.betas[t if step_t is None else step_t])
+        beta = sampled_beta(sampled, t if step_t is None else step_t)
         tt = torch.full((x_t.shape[0],), float(t))
+        terms = []
+        phi_before = _flat(objective.controller_parameters())
         for k in range(cfg.mcmc_steps):
             if cfg.reset_controller and k == 0:
                 objective.reset_controller()
@@ -189,10 +238,18 @@ def run_codesign(
             if k == 0:
                 history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
                 shown["bar"].update(description=f"co-design {recipe.task}: t={t} score {score:.4f}")
+            g0 = placebo_gradient(g0, gradient, placebo)
             grad_xt = torch.zeros_like(x_t)
             grad_xt[0, :, :3] = g0 / math.sqrt(abar)  # dx0_hat/dx_t = 1/sqrt(abar_t) (Eq. 4, eps fixed)
             stepper.control_step()
-            x_t = stepper.langevin(x_t[0], eps[0], abar, beta, grad_xt[0]).unsqueeze(0)
+            new, score_term, physics_term = stepper.langevin(x_t[0], eps[0], abar, beta, grad_xt[0])
+            x_t = new.unsqueeze(0)
+            terms.append((score_term, physics_term))
+        if terms and history and history[-1].t == t:
+            history[-1].score_term, history[-1].physics_term = (float(v) for v in np.mean(terms, axis=0))
+            if len(phi_before):
+                moved = _flat(objective.controller_parameters()) - phi_before
+                history[-1].control_change = float(moved.norm() / phi_before.norm().clamp_min(1e-12))
         return x_t
 
     def hook(t: int, x_t: torch.Tensor, x0_hat: torch.Tensor) -> torch.Tensor | None:
@@ -276,7 +333,8 @@ class CodesignWorker:
     cond: np.ndarray | None
     extra: list[tuple[np.ndarray, float]]
     post_hoc: bool
-    arch: str = "cpu"
+    arch: str | None = None  # None: the recipe's sim.arch
+    gradient: str = "true"  # or a placebo (run_codesign)
 
     def __post_init__(self):
         from diffusebot_cli.design.objective import worst_score
@@ -289,18 +347,18 @@ class CodesignWorker:
 
     def __call__(self, seed: int) -> CodesignOutcome:
         from diffusebot_cli.design.objective import TaskObjective
-        from diffusebot_cli.robotize.points import robotize_points
+        from diffusebot_cli.robotize.points import RunRobotizer
 
         recipe = self.recipe
         objective = TaskObjective(recipe, arch=self.arch)
-
-        def robotize(points: np.ndarray) -> Robot:
-            return robotize_points(points, recipe, where=f"sample (seed {seed})")
+        # one robotizer per sample: its steps' robots and the final one share normals and labels
+        robotize = RunRobotizer(recipe, where=f"sample (seed {seed})")
 
         cond = None if self.cond is None else torch.from_numpy(self.cond)
         extra = [(torch.from_numpy(c), s) for c, s in self.extra]
         try:
-            result = run_codesign(recipe, self.model, cond, objective, robotize, seed=seed, extra=extra, post_hoc=self.post_hoc)
+            result = run_codesign(recipe, self.model, cond, objective, robotize, seed=seed, extra=extra,
+                                  post_hoc=self.post_hoc, gradient=self.gradient)
             robot = robotize(result.x0)
             score = finetune_controller(objective, robot, recipe.codesign.finetune_steps, recipe.codesign.gamma)
         except DiffusebotError as exc:
@@ -352,22 +410,26 @@ def codesign_for_task(
     workers: int = 0,
     ray_address: str | None = None,
     parents: Sequence = (),
-    arch: str = "cpu",
+    arch: str | None = None,
+    gradient: str = "true",
 ) -> tuple[CodesignOutcome, list[CodesignOutcome]]:
     """``diffusebot codesign``: ``n`` seeded co-design samples (fanned out), the best written to ``out``.
 
-    Returns the best outcome and all outcomes (in seed order).
+    Returns the best outcome and all outcomes (in seed order). ``arch`` None: the recipe's ``sim.arch``.
     """
     from diffusebot_cli.design.design_file import write_design
     from diffusebot_cli.design.evaluate import evaluate_all
     from diffusebot_cli.recipes import recipe_to_dict
     from diffusebot_cli.sim.controllers import prescribed_controller
+    from diffusebot_cli.sim.mpm import check_arch
 
     check_codesign(recipe.codesign)
+    arch = check_arch(arch or recipe.sim.arch)
     if n < 1:
         raise DiffusebotError(f"--n must be at least 1, got {n}")
     factory = functools.partial(
-        CodesignWorker, recipe_to_dict(recipe), cond, [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc, arch
+        CodesignWorker, recipe_to_dict(recipe), cond, [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc,
+        arch, gradient,
     )
     seeds = [seed + i for i in range(n)]
     outcomes = evaluate_all(
@@ -387,6 +449,9 @@ def codesign_for_task(
             "t": np.array([h.t for h in best.history]),
             "score": np.array([h.score for h in best.history]),
             "loss": np.array([h.loss for h in best.history]),
+            "score_term": np.array([h.score_term for h in best.history]),
+            "physics_term": np.array([h.physics_term for h in best.history]),
+            "control_change": np.array([h.control_change for h in best.history]),
             "x0_hat": np.stack([h.x0_hat for h in best.history]),
         }
     all_scores = np.array([getattr(o, "score", math.nan) for o in outcomes], np.float64)

@@ -5,14 +5,21 @@ the task's prescribed controller, adds them to the online dataset D (Filter: new
 and, once D holds ``min_buffer_size`` samples, takes ``train_iters_per_epoch`` Adam steps on the
 denoising loss of Eq. 5 over batches of D, updating only the condition c.
 
-All randomness of epoch e comes from generators seeded with (seed, e, purpose), so a run killed
-after epoch e and resumed from its checkpoint gives the same results as an uninterrupted run.
+Eq. 5's batches are drawn from the Filter's top-k list (``embed_opt.train_on``: ``topk``, the
+paper's "sampling distribution biased toward higher task performance"; ``weighted`` draws from all
+of D with score-softmax weights), so c is fitted to the samples selected for their score.
+
+All randomness of epoch e comes from generators seeded with (seed, stream, e, purpose), where the
+stream is a hash of the task and the starting condition, so two tasks (or two prompts) run with the
+same seed draw different samples, and a run killed after epoch e and resumed from its checkpoint
+gives the same results as an uninterrupted run.
 Ablations of Table 5: ``mode="finetune"`` trains the prior's weights with c fixed at the null
 condition; ``mode="text"`` fixes c to a prompt's embedding and trains nothing.
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from collections.abc import Callable
@@ -39,9 +46,16 @@ MODES = ("embedding", "finetune", "text")
 HISTORY_COLUMNS = ("mean_score", "max_score", "topk_mean_score", "failed", "loss", "wall_s")
 
 
-def epoch_generator(seed: int, epoch: int, purpose: int) -> torch.Generator:
-    """The generator of one (epoch, purpose): counter-based, so no RNG state needs saving."""
-    return torch.Generator().manual_seed(int(np.random.SeedSequence([seed, epoch, purpose]).generate_state(1)[0]))
+def run_stream(task: str, condition: np.ndarray | None) -> int:
+    """A 32-bit stream id of (task, starting condition): separates the random draws of runs that
+    share a seed but optimise for another task or from another prompt."""
+    return int(hashlib.sha256(f"{task}:{condition_hash(condition)}".encode()).hexdigest()[:8], 16)
+
+
+def epoch_generator(seed: int, stream: int, epoch: int, purpose: int) -> torch.Generator:
+    """The generator of one (stream, epoch, purpose): counter-based, so no RNG state needs saving."""
+    entropy = [seed, stream, epoch, purpose]
+    return torch.Generator().manual_seed(int(np.random.SeedSequence(entropy).generate_state(1)[0]))
 
 
 @dataclass
@@ -207,6 +221,7 @@ def run_embed_opt(
         else:
             _load_finetuned(out, model, opt)
 
+    stream = run_stream(recipe.task, prompt_embedding)
     epochs_this_call = 0
     with console.progress(f"embed-opt {recipe.task} ({mode})", cfg.epochs) as bar:
         bar.advance(state.epochs_done)
@@ -225,7 +240,7 @@ def run_embed_opt(
                     steps=recipe.prior.steps,
                     method=recipe.prior.sampler,
                     guidance=recipe.prior.guidance_scale,
-                    generator=epoch_generator(seed, epoch, 0),
+                    generator=epoch_generator(seed, stream, epoch, 0),
                     precision=recipe.prior.precision,
                 )
                 .x0.numpy()
@@ -248,10 +263,11 @@ def run_embed_opt(
                     c,
                     opt,
                     state.buffer,
+                    state.buffer.training_weights(cfg.top_k, cfg.train_on),
                     cfg.batch_size,
                     cfg.train_iters_per_epoch,
                     schedule,
-                    epoch_generator(seed, epoch, 1),
+                    epoch_generator(seed, stream, epoch, 1),
                 )
             top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]
             row = {
@@ -281,19 +297,22 @@ def _train(
     c: torch.Tensor,
     opt: torch.optim.Adam,
     buffer: Buffer,
+    weights: np.ndarray,
     batch_size: int,
     iters: int,
     schedule: Schedule,
     gen: torch.Generator,
 ) -> float:
-    """``iters`` Adam steps of Eq. 5 on batches drawn from the buffer; returns the mean loss."""
+    """``iters`` Adam steps of Eq. 5 on batches drawn from the buffer with probabilities ``weights``
+    (with replacement); returns the mean loss."""
     losses = []
+    p = torch.from_numpy(weights)
     for _ in range(iters):
-        idx = torch.randint(len(buffer), (batch_size,), generator=gen)
+        idx = torch.multinomial(p, batch_size, replacement=True, generator=gen)
         x0 = torch.from_numpy(buffer.points[idx.numpy()])
         t = torch.randint(0, schedule.T, (batch_size,), generator=gen)
         noise = torch.randn(x0.shape, generator=gen)
-        # Eq. 5: min_c E ||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 over x0 from D (the model's own samples)
+        # Eq. 5: min_c E ||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 over x0 from D's top-k (its best samples)
         loss = denoising_loss(model, x0, c.expand(batch_size, -1), t, noise, schedule)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -354,17 +373,19 @@ def embed_opt_for_task(
     resume: bool = False,
     workers: int = 0,
     ray_address: str | None = None,
-    arch: str = "cpu",
+    arch: str | None = None,
 ) -> EmbedOptState:
     """``diffusebot embed-opt``: the prior, the task evaluator and Algorithm 1, with the run folder's
-    resolved config and learning curve written beside ``out``."""
+    resolved config and learning curve written beside ``out`` (``arch`` None: the recipe's ``sim.arch``)."""
     import yaml
 
     from diffusebot_cli.design.objective import evaluator_factory
     from diffusebot_cli.prior.text import embed_prompts
+    from diffusebot_cli.sim.mpm import check_arch
 
     if mode == "text" and not prompt.strip():
         raise DiffusebotError("--mode text needs a non-empty --prompt")
+    arch = check_arch(arch or recipe.sim.arch)
     if resume and not Path(out).exists():
         raise DiffusebotError(f"{out}: no checkpoint to resume")
     model, _ = load_prior(recipe.prior.weights or None)

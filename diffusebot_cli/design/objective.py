@@ -41,10 +41,11 @@ class TaskEvaluator:
     """
 
     config: dict[str, Any]
-    arch: str = "cpu"
+    arch: str | None = None  # None: the recipe's sim.arch
 
     def __post_init__(self):
         self.recipe = recipe_from_dict(self.config)
+        self.arch = self.arch or self.recipe.sim.arch
         self.task = get_task(self.recipe.task)
         self.worst_score = worst_score(self.recipe.task)
 
@@ -56,9 +57,9 @@ class TaskEvaluator:
         return EvalResult(score=result.metric, loss=result.loss)
 
 
-def evaluator_factory(recipe: Recipe, arch: str = "cpu") -> TaskEvaluatorFactory:
+def evaluator_factory(recipe: Recipe, arch: str | None = None) -> TaskEvaluatorFactory:
     """A picklable zero-argument factory for :func:`~diffusebot_cli.design.evaluate.evaluate_all`."""
-    return TaskEvaluatorFactory(recipe_to_dict(recipe), arch)
+    return TaskEvaluatorFactory(recipe_to_dict(recipe), arch or recipe.sim.arch)
 
 
 @dataclass(frozen=True)
@@ -77,11 +78,11 @@ class TaskObjective:
     ----------
     recipe : the task and its simulation settings.
     controller : the controller Eq. 7 trains; default the task's prescribed one (None when passive).
-    arch : Taichi backend.
+    arch : Taichi backend (None: the recipe's ``sim.arch``).
     """
 
-    def __init__(self, recipe: Recipe, controller: Controller | None = None, arch: str = "auto"):
-        self.recipe, self.arch = recipe, arch
+    def __init__(self, recipe: Recipe, controller: Controller | None = None, arch: str | None = None):
+        self.recipe, self.arch = recipe, arch or recipe.sim.arch
         self.task = get_task(recipe.task)
         self.worst_score = worst_score(recipe.task)
         self.initial = controller if controller is not None else self._prescribed()

@@ -1,7 +1,8 @@
 """Actuator placement by k-means over the solid's local coordinates (paper Sec. 2.3, "Actuators
 and Stiffness"; appendix "Details in task setup" gives groups, axes and fibre direction per task).
 
-The clustering is deterministic (fixed seed) and its groups are numbered in a canonical order so
+The clustering is deterministic (seeded from the body's layout, :func:`layout_seeds`, so labels
+move continuously with the geometry) and its groups are numbered in a canonical order so
 that a prescribed controller's i-th channel always drives the same part of the body:
 one clustering axis -> ascending coordinate along it; two axes -> ascending angle
 ``atan2(second, first)`` of the group centroid about the centre (for crawling on x, z: the
@@ -16,37 +17,46 @@ from numpy.typing import ArrayLike
 AXES = {"x": 0, "y": 1, "z": 2}
 
 
-def kmeans(x: np.ndarray, k: int, *, seed: int = 0, iters: int = 100, restarts: int = 4) -> np.ndarray:
-    """Lloyd's k-means with k-means++ seeding from a fixed seed; best of a few restarts.
+def layout_seeds(x: np.ndarray, k: int) -> np.ndarray:
+    """Initial centroids that move continuously with the points: the means of k equal-count slices
+    along the axis (one clustering axis) or of k equal angular sectors about the centre, the first
+    starting at angle -pi (two axes: crawling's quadrants).
+
+    Random k-means++ seeding picks particle indices, so a change of a few particles re-seeds the
+    whole clustering: a 1e-4 perturbation of a crawling sample relabelled 21% of its particles.
+    """
+    if x.shape[1] == 1:
+        order = np.argsort(x[:, 0], kind="stable")
+        return np.array([x[part].mean(axis=0) for part in np.array_split(order, k)])
+    angle = np.arctan2(x[:, 1], x[:, 0])
+    sector = np.minimum(((angle + np.pi) / (2 * np.pi) * k).astype(int), k - 1)
+    # an empty sector (a thin body) takes the slice of the sorted angles instead
+    if len(np.unique(sector)) < k:
+        order = np.argsort(angle, kind="stable")
+        return np.array([x[part].mean(axis=0) for part in np.array_split(order, k)])
+    return np.array([x[sector == j].mean(axis=0) for j in range(k)])
+
+
+def kmeans(x: np.ndarray, k: int, *, iters: int = 100) -> np.ndarray:
+    """Lloyd's k-means from :func:`layout_seeds` (deterministic, no restarts).
 
     Parameters
     ----------
-    x : (N, d) float64 features.
+    x : (N, d) float64 features, d = 1 or 2 (the clustering axes).
     k : number of clusters (1 <= k <= N).
 
     Returns
     -------
     (k, d) float64 centroids.
     """
-    rng = np.random.default_rng(seed)
-    best, best_inertia = None, np.inf
-    for _ in range(restarts):
-        cent = [x[rng.integers(len(x))]]
-        for _ in range(1, k):
-            d2 = np.min(((x[:, None, :] - np.asarray(cent)[None]) ** 2).sum(-1), axis=1)
-            prob = d2 / d2.sum() if d2.sum() > 0 else np.full(len(x), 1.0 / len(x))
-            cent.append(x[rng.choice(len(x), p=prob)])
-        cent = np.asarray(cent)
-        for _ in range(iters):
-            lab = np.argmin(((x[:, None, :] - cent[None]) ** 2).sum(-1), axis=1)
-            new = np.array([x[lab == j].mean(axis=0) if np.any(lab == j) else cent[j] for j in range(k)])
-            if np.allclose(new, cent, rtol=0, atol=1e-12):
-                break
-            cent = new
-        inertia = float(np.min(((x[:, None, :] - cent[None]) ** 2).sum(-1), axis=1).sum())
-        if best is None or inertia < best_inertia * (1 - 1e-9):
-            best, best_inertia = cent, inertia
-    return best
+    cent = layout_seeds(x, k)
+    for _ in range(iters):
+        lab = np.argmin(((x[:, None, :] - cent[None]) ** 2).sum(-1), axis=1)
+        new = np.array([x[lab == j].mean(axis=0) if np.any(lab == j) else cent[j] for j in range(k)])
+        if np.allclose(new, cent, rtol=0, atol=1e-12):
+            break
+        cent = new
+    return cent
 
 
 def _canonical_order(cent: np.ndarray) -> np.ndarray:
@@ -55,9 +65,7 @@ def _canonical_order(cent: np.ndarray) -> np.ndarray:
     return np.argsort(np.arctan2(cent[:, 1], cent[:, 0]), kind="stable")
 
 
-def assign_actuators(
-    positions: np.ndarray, n_groups: int, axes: str, fibre: ArrayLike, *, seed: int = 0
-) -> tuple[np.ndarray, np.ndarray]:
+def assign_actuators(positions: np.ndarray, n_groups: int, axes: str, fibre: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Actuator group and fibre direction of every solid particle.
 
     Parameters
@@ -69,7 +77,6 @@ def assign_actuators(
         "local coordinates of the robot centered at its average position").
     fibre : (3,) fibre direction ((0, 1, 0): parallel to gravity; (1, 0, 0): along the ground);
         normalised here.
-    seed : k-means seed.
 
     Returns
     -------
@@ -88,7 +95,7 @@ def assign_actuators(
         raise ValueError(f"cannot split {len(pos)} particles into {n_groups} actuator groups")
     cols = [AXES[a] for a in axes]
     local = pos[:, cols] - pos[:, cols].mean(axis=0)
-    cent = kmeans(local, n_groups, seed=seed)
+    cent = kmeans(local, n_groups)
     order = _canonical_order(cent)
     cent = cent[order]
     labels = np.argmin(((local[:, None, :] - cent[None]) ** 2).sum(-1), axis=1)

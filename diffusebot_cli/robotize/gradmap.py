@@ -8,6 +8,7 @@ so a loss gradient on the solid particles becomes a gradient on the diffusion sa
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 
@@ -51,10 +52,23 @@ def solid_from_sample(x0_hat: torch.Tensor, robot, alpha: float = 20.0) -> torch
     Returns
     -------
     (N, 3) tensor equal to ``robot.positions``; its backward is the Gaussian-kernel map followed
-    by the (constant) normalisation ``(x - center) * scale`` into the workspace.
+    by the normalisation ``(x - center) * scale`` into the workspace, with ``center`` and ``scale``
+    differentiated as the functions of x0_hat they are (the bounding box of the points it was fitted
+    to, ``robot.core_mask``): treated as constants, 16-28% of |g|^2 on balancing was a translation
+    that re-centring cancels. Robots without a mask (meshes) keep them constant.
     """
-    scale = float(robot.normalisation_scale)
-    center = torch.as_tensor(robot.normalisation_center, dtype=x0_hat.dtype)
-    solid_src = torch.as_tensor(robot.positions, dtype=x0_hat.dtype) / scale + center
-    length = kernel_length(robot.workspace, scale)
-    return (GaussianKernelMap.apply(x0_hat, solid_src, alpha, length) - center) * scale
+    scale0 = float(robot.normalisation_scale)
+    center0 = torch.as_tensor(robot.normalisation_center, dtype=x0_hat.dtype)
+    solid_src = torch.as_tensor(robot.positions, dtype=x0_hat.dtype) / scale0 + center0
+    length = kernel_length(robot.workspace, scale0)
+    mapped = GaussianKernelMap.apply(x0_hat, solid_src, alpha, length)
+    center, scale = center0, torch.tensor(scale0, dtype=x0_hat.dtype)
+    if robot.core_mask is not None:
+        core = x0_hat[torch.from_numpy(np.asarray(robot.core_mask, bool))]
+        lo, hi = core.min(0).values, core.max(0).values
+        workspace = torch.as_tensor(np.asarray(robot.workspace, np.float64), dtype=x0_hat.dtype)
+        fit_center, fit_scale = (lo + hi) / 2, (workspace / (hi - lo)).min()
+        # values as robotizing computed them (float64), gradients of the refit
+        center = center0 + (fit_center - fit_center.detach())
+        scale = scale + (fit_scale - fit_scale.detach())
+    return (mapped - center) * scale

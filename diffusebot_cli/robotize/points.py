@@ -41,7 +41,17 @@ def check_points(points: np.ndarray, where: str) -> np.ndarray:
     return points
 
 
-def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point cloud", progress=None) -> Robot:
+NORMALS = ("pca", "centroid")
+
+
+def robotize_points(
+    points: np.ndarray,
+    recipe: Recipe,
+    *,
+    where: str = "point cloud",
+    progress=None,
+    normals: str = "pca",
+) -> Robot:
     """Turn a surface point cloud into a robot for the recipe's task.
 
     Parameters
@@ -51,6 +61,8 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
         ``sim`` (particle spacing, stiffness).
     where : names the input in error messages.
     progress : optional callable advanced once per SAP iteration.
+    normals : the normal estimator tried first, ``pca`` or ``centroid``; the other is the fallback
+        when the reconstructed field leaks. The robot records the one used.
 
     Returns
     -------
@@ -59,7 +71,8 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
     """
     points = check_points(points, where)
     cfg = recipe.robotize
-    core = points[~stray_mask(points, cfg.normal_neighbours, cfg.outlier_z)]
+    strays = stray_mask(points, cfg.normal_neighbours, cfg.outlier_z)
+    core = points[~strays]
     core = check_points(core, f"{where} (without its {len(points) - len(core)} stray points)")
     workspace = np.asarray(recipe.setup.workspace, dtype=np.float64)
     center, scale = fit_to_workspace(core, workspace)
@@ -81,14 +94,57 @@ def robotize_points(points: np.ndarray, recipe: Recipe, *, where: str = "point c
             progress=progress,
         )
 
-    try:
-        result = fit(estimate_normals(local, cfg.normal_neighbours))
-    except ReconstructionError:
-        # A blurred, volume-filling sample: PCA normals disagree and the field leaks out of the
-        # grid. Neighbourhood-centroid normals orient such a blob outward (see centroid_normals).
+    estimators = {
+        "pca": lambda: estimate_normals(local, cfg.normal_neighbours),
+        # for a blurred, volume-filling sample, where PCA normals disagree and the field leaks out
+        # of the grid: neighbourhood-centroid normals orient such a blob outward
+        "centroid": lambda: centroid_normals(local, 2 * cfg.normal_neighbours),
+    }
+    tried = (normals,) + tuple(n for n in NORMALS if n != normals)
+    result, used = None, ""
+    for name in tried:
         try:
-            result = fit(centroid_normals(local, 2 * cfg.normal_neighbours))
+            result, used = fit(estimators[name]()), name
+            break
         except ReconstructionError as exc:
-            raise DiffusebotError(f"{where}: {exc}") from None
+            if name == tried[-1]:
+                raise DiffusebotError(f"{where}: {exc}") from None
     mesh = trimesh.Trimesh((np.asarray(result.mesh.vertices) - 0.5) * length, result.mesh.faces, process=False)
-    return build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale)
+    robot = build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale)
+    robot.normal_estimator = used
+    robot.core_mask = ~strays
+    return robot
+
+
+class RunRobotizer:
+    """Robotizing for one design run (co-design's steps and its final sample): the robot must change
+    continuously with the sample, so what the first robot chose is held for the rest of the run.
+
+    * the normal estimator (PCA or centroid) that worked last is tried first for the next robot:
+      the fallback between the two flipped under a 1e-3 perturbation and changed 166 particles to
+      484 (the other one is still tried when the preferred one leaves the surface open, since x0_hat
+      changes from a blurred slab at t = 400 to the final shape);
+    * actuator labels are assigned by k-means once, then carried from each robot to the next by
+      nearest neighbour (workspace frame), so a particle keeps the group of the material it was.
+    """
+
+    def __init__(self, recipe: Recipe, where: str = "sample"):
+        self.recipe, self.where = recipe, where
+        self.normals = "pca"
+        self.previous: Robot | None = None
+
+    def __call__(self, points: np.ndarray) -> Robot:
+        robot = robotize_points(points, self.recipe, where=self.where, normals=self.normals)
+        self.normals = robot.normal_estimator
+        if self.previous is not None:
+            robot.actuator = carry_labels(self.previous.positions, self.previous.actuator, robot.positions)
+        self.previous = robot
+        return robot
+
+
+def carry_labels(old_positions: np.ndarray, old_labels: np.ndarray, positions: np.ndarray) -> np.ndarray:
+    """The label of each of ``positions``' nearest neighbour among ``old_positions``."""
+    from scipy.spatial import cKDTree
+
+    _, nearest = cKDTree(np.asarray(old_positions, np.float64)).query(np.asarray(positions, np.float64))
+    return np.asarray(old_labels, np.int32)[nearest]

@@ -34,6 +34,8 @@ class Robot:
     source_points: np.ndarray | None = None  # (P, 3) float32, source frame
     normalisation_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
     normalisation_scale: float = 1.0
+    normal_estimator: str = ""  # robotize_points: the normal estimator used ("pca" or "centroid")
+    core_mask: np.ndarray | None = None  # robotize_points: the source points the normalisation was fitted to
 
     def artifact_data(self) -> dict[str, np.ndarray]:
         """Datasets of the ``robot`` artifact kind."""

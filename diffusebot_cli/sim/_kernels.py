@@ -73,8 +73,8 @@ class Kernels:
         self.grid_v_in = vec((S, g_cap))
         self.grid_m = ti.field(float, shape=(S, g_cap), needs_grad=True)
         self.grid_v_out = vec((S, g_cap))
-        # 1 where a node is in the stencil of a particle touching the ground (see ``p2g``)
-        self.grid_contact = ti.field(ti.i32, shape=(S, g_cap))
+        # mass of each node that touches the ground, each particle's weighted by its contact (``p2g``)
+        self.grid_contact = ti.field(float, shape=(S, g_cap), needs_grad=True)
         self.act = ti.field(float, shape=N_ACT, needs_grad=True)
         # per-particle material, differentiable for design optimisation (baseline representations)
         self.mass = ti.field(float, shape=n_cap, needs_grad=True)
@@ -93,8 +93,8 @@ class Kernels:
         self.box_c = ti.Vector.field(3, float, shape=N_BOX)
         self.box_h = ti.Vector.field(3, float, shape=N_BOX)
         self.n_box = ti.field(ti.i32, shape=())
-        # scalars: dx, dt, p_vol, friction, strength; the ground's node row and height, and the
-        # distance above it within which a particle's centre touches it (half a particle spacing)
+        # scalars: dx, dt, p_vol, friction, strength; the ground's node row and height, and half
+        # a particle spacing (a resting particle's centre is that far above the ground)
         self.dx = ti.field(float, shape=())
         self.dt = ti.field(float, shape=())
         self.p_vol = ti.field(float, shape=())
@@ -189,6 +189,7 @@ class Kernels:
         for s, i in ti.ndrange(self.substeps, ncell):
             self.grid_v_in.grad[s, i] = ti.Vector.zero(float, 3)
             self.grid_m.grad[s, i] = 0.0
+            self.grid_contact.grad[s, i] = 0.0
             self.grid_v_out.grad[s, i] = ti.Vector.zero(float, 3)
         for a in range(N_ACT):
             self.act.grad[a] = 0.0
@@ -205,7 +206,7 @@ class Kernels:
         for s, i in ti.ndrange(self.substeps, ncell):
             self.grid_v_in[s, i] = ti.Vector.zero(float, 3)
             self.grid_m[s, i] = 0.0
-            self.grid_contact[s, i] = 0
+            self.grid_contact[s, i] = 0.0
 
     @ti.kernel
     def stress(self, s: ti.i32, n: ti.i32):
@@ -236,6 +237,14 @@ class Kernels:
         base = ti.max(ti.min(base, self.dims[None] - 3), 0)
         return base, X - ti.cast(base, float)
 
+    @ti.func
+    def _touch(self, y):
+        """How much a particle touches the ground: 1 up to 0.6 spacings above the plane, falling
+        linearly to 0 at 1.1 spacings. A resting particle's centre is half a spacing up: the kink
+        of the ramp is kept off it (with the kink there, gradients disagreed with finite differences)."""
+        h = self.contact_margin[None]
+        return ti.min(1.0, ti.max(0.0, (self.ground_y[None] + 2.2 * h - y) / h))
+
     @ti.kernel
     def p2g(self, s: ti.i32, n: ti.i32):
         # serial scatter: plain adds beat the CAS loops float atomics compile to on x86 (6x here)
@@ -249,15 +258,12 @@ class Kernels:
             # m v + A dpos_i with dpos_i = (offset_i - fx) dx, split so the per-node part
             # A offset_i (integer offsets known at compile time) is only additions
             mv = self.mass[p] * self.v[s, p] - dx * (aff @ fx)
-            # a particle whose centre is within half a spacing of the ground switches the ground on
-            # at its stencil's nodes (``grid_op``); the flag carries no gradient
-            touching = self.x[s, p][1] < self.ground_y[None] + self.contact_margin[None]
+            touch = self._touch(self.x[s, p][1])
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
                 weight, idx = _stencil_node(w, base, dims, i, j, k)
                 self.grid_v_in[s, idx] += weight * (mv + dx * (aff @ ti.Vector([i, j, k], float)))
                 self.grid_m[s, idx] += weight * self.mass[p]
-                if touching:
-                    self.grid_contact[s, idx] = 1
+                self.grid_contact[s, idx] += weight * self.mass[p] * touch
 
     @ti.kernel
     def grid_op(self, s: ti.i32, ncell: ti.i32):
@@ -275,11 +281,13 @@ class Kernels:
                 j = (I // dims[2]) % dims[1]
                 k = I % dims[2]
                 v = self.grid_v_in[s, I] / m + dt * self.gravity[None]
-                # the ground node row acts only once a particle's centre is within half a spacing
-                # of the plane: applied to every node there, it caught a falling body a cell above
-                # the ground (a node's stencil reaches 1.5 cells)
-                if j <= self.ground_j[None] and self.grid_contact[s, I] != 0:
-                    v = _coulomb(v, ti.Vector([0.0, 1.0, 0.0]), mu)
+                # the ground row acts on a node in proportion to how much of its mass touches the
+                # ground, fully from half of it: applied to every node of the row, it caught a
+                # falling body a cell above the ground (a node's stencil reaches 1.5 cells); a
+                # switch instead of the ramp made scores jump under 1e-6 moves of the particles
+                if j <= self.ground_j[None]:
+                    share = ti.min(1.0, 2.0 * self.grid_contact[s, I] / m)
+                    v += share * (_coulomb(v, ti.Vector([0.0, 1.0, 0.0]), mu) - v)
                 node = self.origin[None] + ti.Vector([i, j, k]) * dx
                 for b in ti.static(range(N_BOX)):
                     if b < self.n_box[None]:
@@ -404,6 +412,8 @@ class Kernels:
             mv = m * v - dx * (aff @ fx)  # as in p2g
             g_mv = ti.Vector.zero(float, 3)  # sum_i w_i G_i, G_i = d loss / d grid_v_in_i
             g_m = 0.0
+            g_mc = 0.0  # sum_i w_i d loss / d grid_contact_i
+            touch = self._touch(self.x[s, p][1])
             g_fx = ti.Vector.zero(float, 3)
             g_off = ti.Matrix.zero(float, 3, 3)  # sum_i w_i G_i offset_i^T
             for i, j, k in ti.static(ti.ndrange(3, 3, 3)):
@@ -411,19 +421,24 @@ class Kernels:
                 weight, idx = _stencil_node(w, base, dims, i, j, k)
                 g_node = self.grid_v_in.grad[s, idx]
                 g_mass = self.grid_m.grad[s, idx]
-                # grid_v_in_i += w_i (m v + A dpos_i), grid_m_i += w_i m
+                g_cont = self.grid_contact.grad[s, idx]
+                # grid_v_in_i += w_i (m v + A dpos_i), grid_m_i += w_i m, grid_contact_i += w_i m touch
                 g_mv += weight * g_node
                 g_off += weight * g_node.outer_product(off)
                 g_m += weight * g_mass
+                g_mc += weight * g_cont
                 grad_w = _stencil_weight_grad(w, dw, i, j, k)
-                g_fx += (g_node.dot(mv + dx * (aff @ off)) + g_mass * m) * grad_w  # through the weight
+                g_fx += (g_node.dot(mv + dx * (aff @ off)) + (g_mass + g_cont * touch) * m) * grad_w  # through the weight
             g_aff = dx * (g_off - g_mv.outer_product(fx))  # sum_i w_i G_i dpos_i^T
             self.v.grad[s, p] += m * g_mv
             self.affine.grad[s, p] += g_aff
-            self.mass.grad[p] += g_mv.dot(v) + g_m
+            self.mass.grad[p] += g_mv.dot(v) + g_m + touch * g_mc
             # through dpos_i = (offset_i - fx) dx: sum_i -dx w_i A^T G_i = -dx A^T g_mv
             g_fx -= dx * (aff.transpose() @ g_mv)
             self.x.grad[s, p] += g_fx / dx
+            # through the touch ramp: d touch / d y = -1 / (half a spacing) on the ramp
+            if touch > 0.0 and touch < 1.0:
+                self.x.grad[s, p][1] -= m * g_mc / self.contact_margin[None]
 
     @ti.kernel
     def g2p_adjoint(self, s: ti.i32, n: ti.i32):

@@ -97,6 +97,16 @@ def init_taichi(arch: str = "auto", dtype: str = "f32") -> dict:
     return dict(_RUNTIME)
 
 
+def check_arch(arch: str) -> str:
+    """``arch`` if this machine can run it, refused in one line otherwise (before any work: the
+    design commands initialise Taichi only in their worker processes)."""
+    if arch not in ("auto", "cpu", "cuda"):
+        raise SimulationError(f"sim.arch: expected auto, cpu or cuda, got {arch!r}")
+    if arch == "cuda" and not _cuda_available():
+        raise SimulationError("sim.arch cuda: no CUDA device on this machine; use cpu or auto")
+    return arch
+
+
 def _cuda_available() -> bool:
     return torch.cuda.is_available() or Path("/dev/nvidiactl").exists()
 

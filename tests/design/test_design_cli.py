@@ -20,3 +20,17 @@ def test_embed_opt_bad_recipe_and_mode(run_cli, tmp_path):
                           "--mode text needs a non-empty --prompt")
     assert_one_line_error(run_cli("embed-opt", "--task", "crawling", "--resume", "-o", tmp_path / "none.h5"),
                           "no checkpoint to resume")
+
+
+@pytest.mark.skipif(__import__("diffusebot_cli.sim.mpm", fromlist=["_cuda_available"])._cuda_available(),
+                    reason="this machine has CUDA: sim.arch=cuda would run")
+@pytest.mark.parametrize("command", [
+    ("codesign", "--task", "crawling"),
+    ("embed-opt", "--task", "crawling"),
+    ("baseline", "--method", "particle", "--task", "crawling"),
+])
+def test_the_recipes_sim_arch_reaches_every_design_command(run_cli, tmp_path, command):
+    # sim.arch used to stop at simulate: codesign and embed-opt ran on the CPU whatever it said
+    result = run_cli(*command, "--set", "sim.arch=cuda", "-o", tmp_path / "out.h5")
+    assert_one_line_error(result, "sim.arch cuda: no CUDA device")
+    assert not list(tmp_path.iterdir())

@@ -10,7 +10,7 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.transformer import PointDiffusionTransformer, TransformerConfig
 from diffusebot_cli.recipes import load_recipe
 
-from .standin import spread_factory
+from .standin import CentroidEvaluator, GaussianPrior, SpreadEvaluator, spread_factory
 
 SETTINGS = [
     "embed_opt.epochs=4", "embed_opt.samples_per_epoch=4", "embed_opt.buffer_size=6", "embed_opt.min_buffer_size=4",
@@ -99,3 +99,69 @@ def test_resume_refuses_a_checkpoint_made_from_other_content(tmp_path):
         del fh.attrs["content_key"]  # a checkpoint from before keys
     with pytest.raises(DiffusebotError, match="no content key"):
         run(tmp_path, "ck", resume=True)
+
+
+class RecordingSpread(SpreadEvaluator):
+    """The spread stand-in that also records every sample it scores, in order."""
+
+    def __init__(self, seen):
+        self.seen = seen
+
+    def __call__(self, points):
+        result = super().__call__(points)
+        self.seen.append((np.asarray(points, np.float32).copy(), result.score))
+        return result
+
+
+def test_eq5_trains_only_on_the_best_samples_scored_so_far(tmp_path, monkeypatch):
+    # Eq. 5 on the Filter's top-k: every training sample must be among the k best of all samples
+    # scored up to that epoch (a Filter that kept the worst, or uniform batches over D, fail this)
+    from diffusebot_cli.design import embed_opt
+
+    seen, trained = [], []
+    real_loss = embed_opt.denoising_loss
+
+    def recording_loss(model, x0, c, t, noise, schedule):
+        scores = sorted((s for _, s in seen), reverse=True)
+        kth = scores[K - 1]
+        for x in x0.numpy():
+            trained.append(next(s for p, s in seen if np.array_equal(p, x)) >= kth)
+        return real_loss(model, x0, c, t, noise, schedule)
+
+    K = 2
+    monkeypatch.setattr(embed_opt, "denoising_loss", recording_loss)
+    recipe = load_recipe("crawling", "quick", SETTINGS)
+    run_embed_opt(recipe, tmp_path / "e.h5", lambda: RecordingSpread(seen), model=tiny_prior(),
+                  weights_sha256="", seed=3)
+    assert recipe.embed_opt.top_k == K and len(trained) == 4 * 2 * 3  # epochs x iterations x batch
+    assert all(trained)
+
+
+def test_tasks_and_prompts_draw_their_own_samples(tmp_path):
+    # the per-epoch streams include the task and the starting condition: same seed, other task or
+    # prompt -> other samples (the six shipped embeddings had come out as one vector)
+    crawl = run(tmp_path, "crawl")
+    land = run(tmp_path, "land", recipe=load_recipe("landing", "quick", SETTINGS))
+    prompt = run(tmp_path, "prompt", prompt_embedding=np.full(8, 0.1, np.float32))
+    assert not np.array_equal(crawl.buffer.points, land.buffer.points)
+    assert not np.array_equal(crawl.buffer.points, prompt.buffer.points)
+    assert np.array_equal(crawl.buffer.points, run(tmp_path, "again").buffer.points)
+
+
+def test_embedding_optimisation_raises_the_stand_in_score(tmp_path):
+    # the loop end to end on a prior whose samples follow c (a Gaussian with mean c_0 along x) and a
+    # score that rewards a larger mean x: Eq. 5 on the best samples must raise the fresh samples'
+    # score epoch by epoch against the same streams with c frozen (lr 0)
+    steps = ["embed_opt.epochs=6", "embed_opt.samples_per_epoch=6", "embed_opt.buffer_size=12",
+             "embed_opt.min_buffer_size=6", "embed_opt.top_k=3", "embed_opt.batch_size=6",
+             "embed_opt.train_iters_per_epoch=10", "prior.steps=16", "prior.guidance_scale=1.0"]
+    curves = {}
+    for lr in (0.0, 0.1):
+        recipe = load_recipe("crawling", "quick", SETTINGS + steps + [f"embed_opt.learning_rate={lr}"])
+        state = run_embed_opt(recipe, tmp_path / str(lr) / "e.h5", CentroidEvaluator, model=GaussianPrior(),
+                              weights_sha256="", seed=3)
+        curves[lr] = np.array(state.history["mean_score"])
+    gain = curves[0.1] - curves[0.0]
+    assert gain[0] == 0  # the same first epoch: c starts at the null condition
+    assert (gain[2:] > 0.05).all(), gain
+    assert gain[-1] > gain[1]

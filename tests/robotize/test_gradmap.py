@@ -1,5 +1,7 @@
 """The Gaussian-kernel gradient map from solid particles back to x0_hat."""
 
+import copy
+
 import numpy as np
 import pytest
 import torch
@@ -31,10 +33,12 @@ def crawler():
 
 def test_sum_of_solid_x_spreads_positive_gradient_that_sums_to_n(crawler):
     points, robot = crawler
+    fixed = copy.copy(robot)
+    fixed.core_mask = None  # the kernel map alone: normalisation held constant
     x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
-    scale = robot.normalisation_scale
-    # undo the (constant) workspace normalisation so the loss is on the source-frame solid
-    solid_src = solid_from_sample(x0, robot) / scale
+    scale = fixed.normalisation_scale
+    # undo the workspace normalisation so the loss is on the source-frame solid
+    solid_src = solid_from_sample(x0, fixed) / scale
     solid_src[:, 0].sum().backward()
     gx = x0.grad[:, 0]
     assert torch.all(gx > 0)
@@ -43,13 +47,19 @@ def test_sum_of_solid_x_spreads_positive_gradient_that_sums_to_n(crawler):
 
 
 def test_solid_from_sample_returns_the_robot_and_chains_the_normalisation(crawler):
+    # robotizing re-centres every sample into the workspace, so moving x0_hat as a whole leaves the
+    # robot unchanged: the chain must give a translation no gradient (treated as a constant, the
+    # normalisation let 16-28% of |g|^2 on balancing be a translation). The kernel map's rows sum
+    # to one, so this holds exactly; it is not scale-equivariant, so uniform scaling is not checked.
     points, robot = crawler
     x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
     solid = solid_from_sample(x0, robot, alpha=20.0)
     assert torch.allclose(solid, torch.tensor(robot.positions, dtype=torch.float64), atol=1e-6)
-    solid[:, 1].sum().backward()
-    # workspace = (source - centre) * scale, so d/d source carries the scale
-    assert x0.grad[:, 1].sum().item() == pytest.approx(len(robot.positions) * robot.normalisation_scale, rel=1e-9)
+    w = torch.randn(solid.shape, generator=torch.Generator().manual_seed(0), dtype=torch.float64)
+    (solid * w).sum().backward()
+    g = x0.grad
+    assert g.abs().sum() > 0
+    np.testing.assert_allclose(g.sum(0).numpy(), 0.0, atol=1e-9 * float(g.abs().sum()))
     # a solid particle pulls hardest on the surface points next to it
     u = torch.tensor(robot.positions[:1] / robot.normalisation_scale + robot.normalisation_center)
     x1 = torch.tensor(points, dtype=torch.float64, requires_grad=True)

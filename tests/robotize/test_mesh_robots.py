@@ -142,3 +142,17 @@ def test_ray_parity_inside_test_matches_the_analytic_torus():
     wrong = inside != truth
     assert wrong.mean() < 0.002
     assert np.all(np.abs(core[wrong] - 0.012) < 0.0005)  # only points within facet error of the surface
+
+
+def test_kmeans_labels_do_not_flip_on_a_body_with_two_equally_good_splits():
+    # a 2:1 slab in x-z: four quadrants and four slices along x have the same k-means inertia, so
+    # randomly seeded restarts picked one or the other under tiny moves; seeds from the layout keep
+    # one (a crawler whose quadrant labels flip between co-design steps gets a new gait each step)
+    rng = np.random.default_rng(5)
+    pts = particle_lattice([-0.04, 0.0, -0.02], [0.04, 0.01, 0.02], 0.0025)
+    a, _ = assign_actuators(pts, 4, "xz", [0, 1, 0])
+    for trial in range(5):
+        moved = pts + rng.normal(0, 1e-4 * 0.08, pts.shape)
+        keep = rng.random(len(pts)) > 0.01  # and a few particles gone, as a re-meshed sample loses them
+        b, _ = assign_actuators(moved[keep], 4, "xz", [0, 1, 0])
+        assert np.mean(a[keep] == b) > 0.98, trial

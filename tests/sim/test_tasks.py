@@ -26,12 +26,27 @@ def score(task, robot, overrides=(), controller="prescribed"):
     return t.metric(traj, ep), float(t.loss(traj, ep)), ep
 
 
+def body_travel_x(ep, controller, body):
+    """Signed x travel of a body's centre of mass, from the positions (not through the task)."""
+    with torch.no_grad():
+        x = ep.run(controller=controller).positions()[:, torch.from_numpy(ep.sim.particles.body == body), 0]
+    return float(x[-1].double().mean() - x[0].double().mean())
+
+
 def test_crawling_prescribed_gait_moves_a_quadruped_and_rest_does_not():
     q = robots.quadruped(H)
-    moved, loss, _ = score("crawling", q)
+    moved, loss, ep = score("crawling", q)
     still, _, _ = score("crawling", q, controller=SequenceController(np.zeros((100, 4))))
     assert moved > 1e-3 and loss == pytest.approx(-moved, abs=1e-6)
     assert still < 0.2 * moved
+    # the metric is the robot's own centre-of-mass travel along x (|dx|, the appendix's), and the
+    # gait played backwards walks the other way: direction comes from the phases, not the metric
+    dt = ep.sim.scene.frame_dt
+    table = np.stack([ep.controller(f, f * dt, None).detach().numpy() for f in range(100)])
+    forward = body_travel_x(ep, SequenceController(table), body=0)
+    backward = body_travel_x(ep, SequenceController(table[::-1].copy()), body=0)
+    assert moved == pytest.approx(abs(forward), rel=1e-4)
+    assert forward * backward < 0
 
 
 def test_hurdling_metric_is_signed_travel_toward_the_obstacle():
@@ -101,6 +116,10 @@ def test_both_gripping_fingers_carry_the_design_gradient():
 def test_moving_box_moves_the_box():
     moved, _, ep = score("moving_box", robots.split(robots.box([0.12, 0.03, 0.04], H), 1, (1.0, 0.0, 0.0)))
     assert moved > 5e-3
+    # it is the box's travel (body 1) that scores, not the robot's
+    box_travel = body_travel_x(ep, ep.controller, body=1)
+    assert moved == pytest.approx(abs(box_travel), rel=1e-4)
+    assert abs(body_travel_x(ep, ep.controller, body=0)) != pytest.approx(moved, rel=0.05)
     box = ep.sim.particles.x[ep.sim.particles.body == 1]
     robot = ep.sim.particles.x[ep.sim.particles.body == 0]
     assert box[:, 1].min() > robot[:, 1].max() - 1e-9  # it starts on top of the robot's right end

@@ -183,7 +183,7 @@ def run_baseline(
     inits: int | None = None,
     progress: Callable[[int, int, float], None] | None = None,
     simulator: Simulator | None = None,
-    arch: str = "auto",
+    arch: str | None = None,
 ) -> BaselineResult:
     """Co-optimise ``method``'s design and the controller from ``inits`` random starts; report the
     start whose final design scores best.
@@ -200,8 +200,9 @@ def run_baseline(
         raise DiffusebotError(f"--inits must be at least 1, got {inits}")
     if simulator is None:
         from diffusebot_cli.design.baselines.simulate import TaskSimulator
+        from diffusebot_cli.sim.mpm import check_arch
 
-        simulator = TaskSimulator(recipe, arch=arch)
+        simulator = TaskSimulator(recipe, arch=check_arch(arch or recipe.sim.arch))
     lattice = workspace_lattice(recipe)
     steps = baseline_steps(recipe)
     results = [_one_init(method, recipe, lattice, simulator, steps, _init_seed(seed, i),

@@ -1,0 +1,82 @@
+"""Does co-design's simulator gradient carry information? The same seeds with the true gradient,
+the sign-flipped gradient and a random direction of the same norm (issue: "a placebo").
+
+Usage: python benchmarks/codesign_placebo.py --task crawling [--n 20] [--seed 0] [--workers 2]
+           [--profile quick] [--set key=value ...] [-o placebo_crawling.json]
+Each mode runs ``codesign_for_task`` from the task's shipped embedding on seeds seed..seed+n-1
+(the same x_T per seed in every mode). Reports each mode's mean score and, for every pair of
+modes, the paired mean difference with a 95% t interval, the paired t-test's and the Wilcoxon
+signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
+change per co-design step. The JSON keeps the per-seed scores.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+from diffusebot_cli.design.codesign import GRADIENTS, codesign_for_task
+from diffusebot_cli.prior.generate import task_embedding_path
+from diffusebot_cli.recipes import load_recipe
+
+
+def paired(a: np.ndarray, b: np.ndarray) -> dict:
+    """Paired comparison of a - b: mean, 95% t interval, t-test and Wilcoxon p-values, wins."""
+    d = np.asarray(a, float) - np.asarray(b, float)
+    n = len(d)
+    half = stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n) if n > 1 else float("nan")
+    nonzero = d[d != 0]
+    return {
+        "n": n,
+        "mean_diff": float(d.mean()),
+        "ci95": [float(d.mean() - half), float(d.mean() + half)],
+        "p_t": float(stats.ttest_rel(a, b).pvalue) if n > 1 else float("nan"),
+        "p_wilcoxon": float(stats.wilcoxon(nonzero).pvalue) if len(nonzero) > 1 else float("nan"),
+        "wins": int((d > 0).sum()),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--task", default="crawling")
+    parser.add_argument("--n", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("-o", "--output", type=Path)
+    args = parser.parse_args()
+
+    recipe = load_recipe(args.task, args.profile, args.sets)
+    cond = np.load(task_embedding_path(args.task))
+    scores, wall, terms = {}, {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for mode in GRADIENTS:
+            start = time.perf_counter()
+            _, outcomes = codesign_for_task(recipe, Path(tmp) / f"{mode}.h5", cond=cond, n=args.n, seed=args.seed,
+                                            workers=args.workers, gradient=mode)
+            scores[mode] = [float(o.score) for o in outcomes]
+            wall[mode] = time.perf_counter() - start
+            steps = [h for o in outcomes for h in o.history]
+            terms[mode] = {name: float(np.nanmean([getattr(h, name) for h in steps]))
+                           for name in ("score_term", "physics_term", "control_change")}
+            print(f"{mode}: mean {np.mean(scores[mode]):.5f} ± {np.std(scores[mode], ddof=1):.5f} ({wall[mode]:.0f} s); "
+                  f"RMS score term {terms[mode]['score_term']:.3g}, physics term {terms[mode]['physics_term']:.3g}, "
+                  f"controller change per co-design step {terms[mode]['control_change']:.3g}", flush=True)
+    pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
+             for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))}
+    for name, r in pairs.items():
+        print(f"{name}: {r['mean_diff']:+.5f} [{r['ci95'][0]:+.5f}, {r['ci95'][1]:+.5f}], "
+              f"p_t {r['p_t']:.3g}, p_wilcoxon {r['p_wilcoxon']:.3g}, better on {r['wins']} of {r['n']}")
+    result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
+              "scores": scores, "wall_s": wall, "terms": terms, "pairs": pairs}
+    if args.output:
+        args.output.write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
