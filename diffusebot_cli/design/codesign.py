@@ -13,9 +13,9 @@ with score(x_t) = -eps_hat / sqrt(1 - abar_t) (the denoiser's score, Eq. 12-13, 
 writes the epsilon form) and the physics term kappa g capped at ``renorm_scale`` times the RMS of
 eps_hat (Table 4's kappa = 1e4 and renorm scale 10: the appendix sets them so the two terms are
 "roughly in the similar magnitude"). The simulator gradient's RMS varies by 100x across steps
-(7e-4 to 7e-2 per point on crawling), so kappa g mostly hits the cap and the physics term is
-about 10 eps in RMS against the score term's 1.5-3.5 eps at t = 400-100; it used to be rescaled to
-10 eps and then multiplied by kappa, 5e4 times the score term. The MCMC variance is
+(7e-4 to 7e-2 per point on crawling), so kappa g often reaches the cap: the physics term measured
+5-9 eps in RMS against the score term's 1.5-3.3 eps at t = 400-100 (docs/RESULTS.md); it used to
+be rescaled to 10 eps and then multiplied by kappa, 2e4-6e4 times the score term. The MCMC variance is
 sigma^2 = sigma_scale * beta_t, with beta_t the sampled schedule's (the respaced step that reaches
 t, ``prior.steps`` of them, not the 1,024-step schedule's). Every co-design step records the RMS
 of both terms (``CodesignStep.score_term``, ``physics_term``). The controller step descends the
@@ -66,7 +66,7 @@ Robotizer = Callable[[np.ndarray], Robot]
 @dataclass
 class CodesignStep:
     """One co-design step: the diffusion time, the design before it, its loss and score, and the
-    mean RMS over its K Langevin steps of Eq. 6's score term and physics term (kappa renorm(g))."""
+    mean RMS over its K Langevin steps of Eq. 6's score term and physics term (kappa g, capped)."""
 
     t: int
     x0_hat: np.ndarray

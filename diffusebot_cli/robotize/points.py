@@ -118,14 +118,17 @@ def robotize_points(
 
 class RunRobotizer:
     """Robotizing for one design run (co-design's steps and its final sample): the robot must change
-    continuously with the sample, so what the first robot chose is held for the rest of the run.
+    continuously with the sample, so each robot's choices carry over to the next one.
 
     * the normal estimator (PCA or centroid) that worked last is tried first for the next robot:
       the fallback between the two flipped under a 1e-3 perturbation and changed 166 particles to
       484 (the other one is still tried when the preferred one leaves the surface open, since x0_hat
       changes from a blurred slab at t = 400 to the final shape);
     * actuator labels are assigned by k-means once, then carried from each robot to the next by
-      nearest neighbour (workspace frame), so a particle keeps the group of the material it was.
+      nearest neighbour (workspace frame), so a particle keeps the group of the material it was;
+      when the body has changed so much that a carried group would hold less than a quarter of an
+      even share (x0_hat grows from a blurred slab at t = 400 into legs), the robot keeps its own
+      k-means labels instead: carried through a whole run, the demo's crawler lost a group.
     """
 
     def __init__(self, recipe: Recipe, where: str = "sample"):
@@ -136,8 +139,12 @@ class RunRobotizer:
     def __call__(self, points: np.ndarray) -> Robot:
         robot = robotize_points(points, self.recipe, where=self.where, normals=self.normals)
         self.normals = robot.normal_estimator
-        if self.previous is not None:
-            robot.actuator = carry_labels(self.previous.positions, self.previous.actuator, robot.positions)
+        groups = int(self.recipe.setup.actuator_groups)
+        if self.previous is not None and groups > 0:
+            carried = carry_labels(self.previous.positions, self.previous.actuator, robot.positions)
+            counts = np.bincount(carried[carried >= 0], minlength=groups)
+            if counts.min() >= 0.25 * len(carried) / groups:
+                robot.actuator = carried
         self.previous = robot
         return robot
 

@@ -182,3 +182,15 @@ def test_run_robotizer_carries_each_robots_labels_to_the_next():
     second = run(moved)
     np.testing.assert_array_equal(second.actuator, carry_labels(first.positions, first.actuator, second.positions))
     assert run.normals == second.normal_estimator == first.normal_estimator
+
+
+def test_run_robotizer_reclusters_when_a_carried_group_would_vanish():
+    from diffusebot_cli.robotize.points import RunRobotizer
+
+    recipe = load_recipe("crawling")
+    cloud = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=2)
+    run = RunRobotizer(recipe)
+    first = run(cloud)
+    first.actuator = np.where(first.actuator == 1, 0, first.actuator).astype(np.int32)  # group 1 gone
+    second = run(cloud)
+    assert np.bincount(second.actuator, minlength=4).min() > 0  # its own k-means labels
