@@ -182,8 +182,8 @@ def table2(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
             result = run_baseline(method, recipe, seed=run.seed)
             return [float(result.score)]
 
-        # a baseline uses neither the prior, a condition nor n: only the recipe and seed key it
-        return Row(method, fn, lambda task: {"recipe": recipe_hash(run.recipe(task)), "seed": run.seed, "code": code_hash()})
+        # keyed like every cell, although a baseline uses neither the prior, a condition nor n
+        return Row(method, fn, lambda task: run.key_parts(task, None))
 
     rows = tuple(baseline_row(method) for method in BASELINES)
     rows += (run.codesign_row("DiffuseBot", best_only=True),)

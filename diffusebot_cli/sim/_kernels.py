@@ -102,7 +102,7 @@ class Kernels:
         self.strength = ti.field(float, shape=())
         self.ground_j = ti.field(ti.i32, shape=())
         self.ground_y = ti.field(float, shape=())
-        self.contact_margin = ti.field(float, shape=())
+        self.half_spacing = ti.field(float, shape=())
         self.m_eps = ti.field(float, shape=())
 
     # ---------------------------------------------------------------- host <-> fields
@@ -242,7 +242,7 @@ class Kernels:
         """How much a particle touches the ground: 1 up to 0.6 spacings above the plane, falling
         linearly to 0 at 1.1 spacings. A resting particle's centre is half a spacing up: the kink
         of the ramp is kept off it (with the kink there, gradients disagreed with finite differences)."""
-        h = self.contact_margin[None]
+        h = self.half_spacing[None]
         return ti.min(1.0, ti.max(0.0, (self.ground_y[None] + 2.2 * h - y) / h))
 
     @ti.kernel
@@ -438,7 +438,7 @@ class Kernels:
             self.x.grad[s, p] += g_fx / dx
             # through the touch ramp: d touch / d y = -1 / (half a spacing) on the ramp
             if touch > 0.0 and touch < 1.0:
-                self.x.grad[s, p][1] -= m * g_mc / self.contact_margin[None]
+                self.x.grad[s, p][1] -= m * g_mc / self.half_spacing[None]
 
     @ti.kernel
     def g2p_adjoint(self, s: ti.i32, n: ti.i32):

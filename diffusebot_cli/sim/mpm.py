@@ -314,7 +314,7 @@ class Simulation:
         k.dx[None], k.dt[None], k.p_vol[None] = sc.dx, sc.dt, sc.spacing**3
         k.friction[None], k.strength[None] = sc.friction, sc.actuation_strength
         k.ground_j[None] = int(round((sc.ground_y - sc.lower[1]) / sc.dx))
-        k.ground_y[None], k.contact_margin[None] = sc.ground_y, 0.5 * sc.spacing
+        k.ground_y[None], k.half_spacing[None] = sc.ground_y, 0.5 * sc.spacing
         k.m_eps[None] = 1e-6 * float(p.mass.min())
         k.n_box[None] = len(sc.colliders)
         for b, box in enumerate(sc.colliders):
