@@ -17,27 +17,11 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy import stats
 
 from diffusebot_cli.design.codesign import GRADIENTS, codesign_for_task
+from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
-
-
-def paired(a: np.ndarray, b: np.ndarray) -> dict:
-    """Paired comparison of a - b: mean, 95% t interval, t-test and Wilcoxon p-values, wins."""
-    d = np.asarray(a, float) - np.asarray(b, float)
-    n = len(d)
-    half = stats.t.ppf(0.975, n - 1) * d.std(ddof=1) / np.sqrt(n) if n > 1 else float("nan")
-    nonzero = d[d != 0]
-    return {
-        "n": n,
-        "mean_diff": float(d.mean()),
-        "ci95": [float(d.mean() - half), float(d.mean() + half)],
-        "p_t": float(stats.ttest_rel(a, b).pvalue) if n > 1 else float("nan"),
-        "p_wilcoxon": float(stats.wilcoxon(nonzero).pvalue) if len(nonzero) > 1 else float("nan"),
-        "wins": int((d > 0).sum()),
-    }
 
 
 def main() -> None:
@@ -70,8 +54,7 @@ def main() -> None:
     pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
              for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))}
     for name, r in pairs.items():
-        print(f"{name}: {r['mean_diff']:+.5f} [{r['ci95'][0]:+.5f}, {r['ci95'][1]:+.5f}], "
-              f"p_t {r['p_t']:.3g}, p_wilcoxon {r['p_wilcoxon']:.3g}, better on {r['wins']} of {r['n']}")
+        print(f"{name}: {describe(r)}")
     result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
               "scores": scores, "wall_s": wall, "terms": terms, "pairs": pairs}
     if args.output:

@@ -27,11 +27,12 @@ def main() -> None:
     parser.add_argument("--tasks", default="crawling,hurdling")
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--noise", type=float, default=1e-4)
+    parser.add_argument("--set", dest="sets", action="append", default=[], help="recipe override, key=value")
     args = parser.parse_args()
     torch.set_num_threads(1)
     model, _ = load_prior()
     for task in args.tasks.split(","):
-        recipe = load_recipe(task, "quick")
+        recipe = load_recipe(task, "quick", args.sets)
         cond = torch.from_numpy(np.load(task_embedding_path(task)))
         for seed in range(args.seeds):
             x = sample(model, cond, n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,

@@ -65,6 +65,7 @@ _ROBOT: dict[str, DatasetSpec] = {
     "actuator": _req("int32", ("N",), "actuator group of each particle, -1 for passive material"),
     "fibre": _req("float32", ("N", 3), "unit muscle fibre direction of each particle"),
     "stiffness": _req("float32", ("N",), "Young's modulus of each particle"),
+    "fill": _opt("float32", ("N",), "share of its lattice cell each particle fills, (0, 1] (1 when absent)"),
     "mesh/vertices": _opt("float32", ("V", 3), "reconstructed surface mesh vertices (workspace frame)"),
     "mesh/faces": _opt("int32", ("F", 3), "reconstructed surface mesh triangles"),
     "source_points": _opt("float32", ("P", 3), "the surface point cloud (x0_hat) the robot was made from"),

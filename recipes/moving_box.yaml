@@ -43,7 +43,7 @@ profiles:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
-    robotize: {grid_resolution: 64, sap_iterations: 20}
+    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
     prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
       # 6 epochs x 6 samples: about 36 robotize + simulate evaluations

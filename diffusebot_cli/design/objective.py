@@ -25,7 +25,7 @@ from diffusebot_cli.sim.tasks import RobotSpec, get_task
 
 
 def robot_spec(robot: Robot) -> RobotSpec:
-    return RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness)
+    return RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness, robot.fill)
 
 
 def worst_score(task_name: str) -> float:

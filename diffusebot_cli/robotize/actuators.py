@@ -17,42 +17,51 @@ from numpy.typing import ArrayLike
 AXES = {"x": 0, "y": 1, "z": 2}
 
 
-def layout_seeds(x: np.ndarray, k: int) -> np.ndarray:
+def _mean(x: np.ndarray, w: np.ndarray) -> np.ndarray:
+    return (x * w[:, None]).sum(axis=0) / w.sum()
+
+
+def layout_seeds(x: np.ndarray, k: int, w: np.ndarray | None = None) -> np.ndarray:
     """Initial centroids that move continuously with the points: the means of k equal-count slices
     along the axis (one clustering axis) or of k equal angular sectors about the centre, the first
     starting at angle -pi (two axes: crawling's quadrants).
 
     Random k-means++ seeding picks particle indices, so a change of a few particles re-seeds the
     whole clustering: a 1e-4 perturbation of a crawling sample relabelled 21% of its particles.
+    Means are weighted by ``w`` (the particles' fill; ones when None).
     """
+    w = np.ones(len(x)) if w is None else np.asarray(w, np.float64)
     if x.shape[1] == 1:
         order = np.argsort(x[:, 0], kind="stable")
-        return np.array([x[part].mean(axis=0) for part in np.array_split(order, k)])
+        return np.array([_mean(x[part], w[part]) for part in np.array_split(order, k)])
     angle = np.arctan2(x[:, 1], x[:, 0])
     sector = np.minimum(((angle + np.pi) / (2 * np.pi) * k).astype(int), k - 1)
     # an empty sector (a thin body) takes the slice of the sorted angles instead
     if len(np.unique(sector)) < k:
         order = np.argsort(angle, kind="stable")
-        return np.array([x[part].mean(axis=0) for part in np.array_split(order, k)])
-    return np.array([x[sector == j].mean(axis=0) for j in range(k)])
+        return np.array([_mean(x[part], w[part]) for part in np.array_split(order, k)])
+    return np.array([_mean(x[sector == j], w[sector == j]) for j in range(k)])
 
 
-def kmeans(x: np.ndarray, k: int, *, iters: int = 100) -> np.ndarray:
+def kmeans(x: np.ndarray, k: int, *, iters: int = 100, weights: np.ndarray | None = None) -> np.ndarray:
     """Lloyd's k-means from :func:`layout_seeds` (deterministic, no restarts).
 
     Parameters
     ----------
     x : (N, d) float64 features, d = 1 or 2 (the clustering axes).
     k : number of clusters (1 <= k <= N).
+    weights : (N,) positive point weights (the particles' fill, so a particle joining at fill 0
+        moves no centroid); ones when None.
 
     Returns
     -------
     (k, d) float64 centroids.
     """
-    cent = layout_seeds(x, k)
+    w = np.ones(len(x)) if weights is None else np.asarray(weights, np.float64)
+    cent = layout_seeds(x, k, w)
     for _ in range(iters):
         lab = np.argmin(((x[:, None, :] - cent[None]) ** 2).sum(-1), axis=1)
-        new = np.array([x[lab == j].mean(axis=0) if np.any(lab == j) else cent[j] for j in range(k)])
+        new = np.array([_mean(x[lab == j], w[lab == j]) if np.any(lab == j) else cent[j] for j in range(k)])
         if np.allclose(new, cent, rtol=0, atol=1e-12):
             break
         cent = new
@@ -65,7 +74,9 @@ def _canonical_order(cent: np.ndarray) -> np.ndarray:
     return np.argsort(np.arctan2(cent[:, 1], cent[:, 0]), kind="stable")
 
 
-def assign_actuators(positions: np.ndarray, n_groups: int, axes: str, fibre: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def assign_actuators(
+    positions: np.ndarray, n_groups: int, axes: str, fibre: ArrayLike, weights: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Actuator group and fibre direction of every solid particle.
 
     Parameters
@@ -77,6 +88,7 @@ def assign_actuators(positions: np.ndarray, n_groups: int, axes: str, fibre: Arr
         "local coordinates of the robot centered at its average position").
     fibre : (3,) fibre direction ((0, 1, 0): parallel to gravity; (1, 0, 0): along the ground);
         normalised here.
+    weights : (N,) the particles' fill, weighting the mean and the centroids; ones when None.
 
     Returns
     -------
@@ -94,8 +106,9 @@ def assign_actuators(positions: np.ndarray, n_groups: int, axes: str, fibre: Arr
     if n_groups > len(pos):
         raise ValueError(f"cannot split {len(pos)} particles into {n_groups} actuator groups")
     cols = [AXES[a] for a in axes]
-    local = pos[:, cols] - pos[:, cols].mean(axis=0)
-    cent = kmeans(local, n_groups)
+    w = np.ones(len(pos)) if weights is None else np.asarray(weights, np.float64)
+    local = pos[:, cols] - _mean(pos[:, cols], w)
+    cent = kmeans(local, n_groups, weights=w)
     order = _canonical_order(cent)
     cent = cent[order]
     labels = np.argmin(((local[:, None, :] - cent[None]) ** 2).sum(-1), axis=1)

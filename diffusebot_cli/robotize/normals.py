@@ -9,8 +9,27 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, mini
 from scipy.spatial import cKDTree
 
 
+def neighbourhood(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Each point's k nearest neighbours (itself first) and smooth weights ``(1 - (d / R)^2)^2``,
+    ``R`` the distance to its k-th neighbour: a neighbour leaves the set at weight 0, so weighted
+    means over it move continuously with the points (plain kNN means jumped when one neighbour
+    swapped for another, and moved a crawling robot's surface 50 times as far as 1e-4 of noise).
+
+    Returns
+    -------
+    neighbours : (P, k) int64.
+    weights : (P, k) float64, rows summing to 1.
+    """
+    k = min(k, len(points))
+    dist, nbr = cKDTree(points).query(points, k=k)
+    radius = np.maximum(dist[:, -1:], 1e-300)
+    w = (1.0 - (dist / radius) ** 2) ** 2
+    return nbr, w / w.sum(axis=1, keepdims=True)
+
+
 def pca_normals(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Unoriented unit normals: the least-variance direction of each point's k-neighbourhood.
+    """Unoriented unit normals: the least-variance direction of each point's weighted
+    k-neighbourhood (:func:`neighbourhood`).
 
     Returns
     -------
@@ -18,12 +37,12 @@ def pca_normals(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     neighbours : (P, k) int64 indices of each point's neighbours (itself first).
     """
     points = np.asarray(points, dtype=np.float64)
-    k = min(k, len(points))
-    _, nbr = cKDTree(points).query(points, k=k)
-    local = points[nbr] - points[nbr].mean(axis=1, keepdims=True)
-    cov = np.einsum("pki,pkj->pij", local, local)
+    # the weights fade towards the k-th neighbour: twice the neighbours cover about the k of plain PCA
+    nbr, w = neighbourhood(points, 2 * k)
+    local = points[nbr] - np.einsum("pk,pki->pi", w, points[nbr])[:, None, :]
+    cov = np.einsum("pk,pki,pkj->pij", w, local, local)
     _, vecs = np.linalg.eigh(cov)  # ascending eigenvalues
-    return vecs[:, :, 0], nbr
+    return vecs[:, :, 0], nbr[:, :k]
 
 
 def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -76,7 +95,8 @@ def stray_mask(points: np.ndarray, k: int, z_max: float) -> np.ndarray:
 
 
 def centroid_normals(points: np.ndarray, k: int) -> np.ndarray:
-    """Outward vectors ``p - mean(k nearest neighbours of p)``, scaled to unit mean length.
+    """Outward vectors ``p - weighted mean(k nearest neighbours of p)`` (:func:`neighbourhood`),
+    scaled to unit mean length.
 
     For a blurred, volume-filling cloud (an early x0_hat) PCA normals have no consistent
     orientation; these do: boundary points get long outward vectors, interior points almost none,
@@ -84,8 +104,8 @@ def centroid_normals(points: np.ndarray, k: int) -> np.ndarray:
     curvature and are weaker than :func:`estimate_normals`, hence only the fallback.
     """
     points = np.asarray(points, dtype=np.float64)
-    _, nbr = cKDTree(points).query(points, k=min(k, len(points)))
-    vec = points - points[nbr].mean(axis=1)
+    nbr, w = neighbourhood(points, 2 * k)  # as in pca_normals: about k neighbours' worth of weight
+    vec = points - np.einsum("pk,pki->pi", w, points[nbr])
     return vec / max(np.linalg.norm(vec, axis=1).mean(), 1e-300)
 
 

@@ -11,10 +11,12 @@ to d loss / d x0_hat.
 from __future__ import annotations
 
 import numpy as np
+import torch
 import trimesh
 
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
+from diffusebot_cli.robotize.dpsr import interpolate
 from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, stray_mask
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.robot import Robot, build_robot
@@ -110,10 +112,34 @@ def robotize_points(
             if name == tried[-1]:
                 raise DiffusebotError(f"{where}: {exc}") from None
     mesh = trimesh.Trimesh((np.asarray(result.mesh.vertices) - 0.5) * length, result.mesh.faces, process=False)
-    robot = build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale)
+    robot = build_robot(mesh, recipe, where=where, source_points=points, center=center, scale=scale,
+                        depth=field_depth(result.phi, length))
     robot.normal_estimator = used
     robot.core_mask = ~strays
     return robot
+
+
+def field_depth(phi: np.ndarray, length: float):
+    """Signed depth below the surface (inside positive, workspace units) from SAP's indicator field:
+    phi / |grad phi|, both trilinearly interpolated, so the depth, and the particles' fill made from
+    it, move continuously with the sample (the mesh is phi's zero level set).
+
+    Parameters
+    ----------
+    phi : (res, res, res) indicator on DPSR's unit cube (node i at i / res).
+    length : workspace length of the unit cube.
+    """
+    res = phi.shape[0]
+    field = torch.from_numpy(np.asarray(phi, np.float64))
+    slope = [torch.from_numpy(np.ascontiguousarray(g * res)) for g in np.gradient(np.asarray(phi, np.float64))]
+
+    def depth(points: np.ndarray) -> np.ndarray:
+        u = torch.from_numpy(np.asarray(points, np.float64) / length + 0.5)
+        grad = torch.stack([interpolate(g, u) for g in slope], dim=1)
+        norm = torch.linalg.vector_norm(grad, dim=1).clamp_min(1e-6)
+        return (interpolate(field, u) / norm * length).numpy()
+
+    return depth
 
 
 class RunRobotizer:

@@ -13,7 +13,7 @@ from diffusebot_cli.artifacts import write_artifact
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.robotize.actuators import assign_actuators
 from diffusebot_cli.robotize.primitives import fit_to_workspace
-from diffusebot_cli.robotize.solidify import solidify
+from diffusebot_cli.robotize.solidify import soft_solidify, solidify
 
 
 @dataclass
@@ -36,6 +36,11 @@ class Robot:
     normalisation_scale: float = 1.0
     normal_estimator: str = ""  # robotize_points: the normal estimator used ("pca" or "centroid")
     core_mask: np.ndarray | None = None  # robotize_points: the source points the normalisation was fitted to
+    fill: np.ndarray | None = None  # (N,) float32 share of its lattice cell each particle fills; ones when None
+
+    def __post_init__(self):
+        if self.fill is None:
+            self.fill = np.ones(len(self.positions), dtype=np.float32)
 
     def artifact_data(self) -> dict[str, np.ndarray]:
         """Datasets of the ``robot`` artifact kind."""
@@ -44,6 +49,7 @@ class Robot:
             "actuator": self.actuator.astype(np.int32),
             "fibre": self.fibre.astype(np.float32),
             "stiffness": self.stiffness.astype(np.float32),
+            "fill": self.fill.astype(np.float32),
         }
         if self.mesh is not None:
             data["mesh/vertices"] = np.asarray(self.mesh.vertices, dtype=np.float32)
@@ -76,6 +82,7 @@ def build_robot(
     source_points: np.ndarray | None = None,
     center: np.ndarray | None = None,
     scale: float = 1.0,
+    depth=None,
 ) -> Robot:
     """Fill a workspace-frame mesh with particles and give them actuators and stiffness.
 
@@ -86,10 +93,18 @@ def build_robot(
     where : names the input in error messages.
     source_points, center, scale : the source point cloud and the normalisation that produced
         ``mesh`` (stored so the map can be undone).
+    depth : optional callable, workspace points -> signed depth below the surface: particles then
+        carry the share of their cell the solid fills (:func:`soft_solidify`); without it every
+        lattice point inside the mesh is a full particle.
     """
-    positions = solidify(mesh, particle_spacing(recipe), where=where)
+    if depth is None:
+        positions = solidify(mesh, particle_spacing(recipe), where=where)
+        fill = np.ones(len(positions), dtype=np.float32)
+    else:
+        positions, fill = soft_solidify(mesh, particle_spacing(recipe), depth, where=where)
     setup = recipe.setup
-    actuator, fibre = assign_actuators(positions, setup.actuator_groups, setup.actuator_axes, setup.fibre_direction)
+    actuator, fibre = assign_actuators(positions, setup.actuator_groups, setup.actuator_axes, setup.fibre_direction,
+                                       weights=fill)
     # Paper Sec. 2.3: constant stiffness, Psi_st = const (so d Psi_st / d x0_hat = 0).
     stiffness = np.full(len(positions), recipe.sim.youngs_modulus, dtype=np.float32)
     return Robot(
@@ -103,6 +118,7 @@ def build_robot(
         source_points=None if source_points is None else np.asarray(source_points, dtype=np.float32),
         normalisation_center=np.zeros(3) if center is None else np.asarray(center, dtype=np.float64),
         normalisation_scale=float(scale),
+        fill=fill,
     )
 
 

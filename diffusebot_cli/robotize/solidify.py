@@ -111,3 +111,55 @@ def solidify(mesh: trimesh.Trimesh, spacing: float, *, where: str = "mesh", min_
             f"(need at least {min_particles}); the shape has no usable interior"
         )
     return inside.astype(np.float32)
+
+
+# A particle filling less of its cell than this is dropped: the robot then changes by at most 1%
+# of one particle's mass when a particle leaves or joins.
+MIN_FILL = 0.01
+
+
+def soft_solidify(
+    mesh: trimesh.Trimesh,
+    spacing: float,
+    depth,
+    *,
+    where: str = "mesh",
+    min_particles: int = 8,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Particles on the lattice with the share of their cell the solid fills, so the particle set
+    changes continuously with the surface.
+
+    A lattice point at signed depth ``d`` below the surface fills ``clip(1/2 + d / spacing, 0, 1)``
+    of its cell (1/2 on the surface, the share a plane through it leaves inside). Candidates are the
+    points inside the mesh (ray parity) and their 26 lattice neighbours, so a separate shell of the
+    field (a speck the mesh's largest component dropped) adds nothing.
+
+    Parameters
+    ----------
+    mesh : watertight mesh in the workspace frame (the surface of ``depth``'s zero level).
+    spacing : particle spacing.
+    depth : callable (M, 3) workspace points -> (M,) signed depth below the surface (inside positive).
+    where, min_particles : as :func:`solidify`.
+
+    Returns
+    -------
+    positions : (N, 3) float32.
+    fill : (N,) float32 in [MIN_FILL, 1].
+    """
+    from scipy.ndimage import binary_dilation
+
+    solidify(mesh, spacing, where=where, min_particles=min_particles)  # the same checks and errors
+    lower, upper = mesh.bounds
+    lattice = particle_lattice(lower - spacing, upper + spacing, spacing)
+    inside = inside_lattice_points(mesh, lattice, spacing)
+    ijk = np.rint((lattice - lattice.min(axis=0)) / spacing).astype(np.int64)
+    grid = np.zeros(ijk.max(axis=0) + 1, dtype=bool)
+    grid[tuple(ijk[inside].T)] = True
+    near = binary_dilation(grid, structure=np.ones((3, 3, 3), bool))[tuple(ijk.T)]
+    fill = np.zeros(len(lattice))
+    fill[near] = np.clip(0.5 + np.asarray(depth(lattice[near]), np.float64) / spacing, 0.0, 1.0)
+    keep = fill >= MIN_FILL
+    if keep.sum() < min_particles:
+        raise DiffusebotError(f"{where}: only {int(keep.sum())} particles fill the mesh at spacing {spacing:g} "
+                              f"(need at least {min_particles}); the shape has no usable interior")
+    return lattice[keep].astype(np.float32), fill[keep].astype(np.float32)

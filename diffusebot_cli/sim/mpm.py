@@ -194,11 +194,17 @@ class Particles:
     glued: np.ndarray  # (N,) bool
     body: np.ndarray  # (N,) int32
     v: np.ndarray | None = None  # (N, 3), zero when None
+    # share of its lattice cell the particle fills (1 inside a solid, falling to 0 at its surface):
+    # its volume is fill * spacing**3, so its stress and muscle scale by it (its mass is ``mass``)
+    fill: np.ndarray | None = None  # (N,), one when None
 
     def __post_init__(self):
         n = len(self.x)
         self.x = np.asarray(self.x, dtype=np.float64).reshape(n, 3)
         self.v = np.zeros((n, 3)) if self.v is None else np.asarray(self.v, dtype=np.float64).reshape(n, 3)
+        self.fill = np.ones(n) if self.fill is None else np.asarray(self.fill, dtype=np.float64).reshape(n)
+        if n and not (self.fill.min() > 0 and self.fill.max() <= 1):
+            raise ValueError("particle fill must lie in (0, 1]")
         for name in ("mass", "mu", "lam"):
             setattr(self, name, np.asarray(getattr(self, name), dtype=np.float64).reshape(n))
         self.actuator = np.asarray(self.actuator, dtype=np.int32).reshape(n)
@@ -245,7 +251,7 @@ class Particles:
         )
 
 
-_PARTICLE_FIELDS = ("x", "mass", "mu", "lam", "actuator", "fibre", "glued", "body", "v")
+_PARTICLE_FIELDS = ("x", "mass", "mu", "lam", "actuator", "fibre", "glued", "body", "v", "fill")
 
 
 def _bucket(n: int, minimum: int) -> int:
@@ -320,12 +326,14 @@ class Simulation:
         for b, box in enumerate(sc.colliders):
             k.box_c[b] = np.asarray(box.center, dtype=f)
             k.box_h[b] = np.asarray(box.half, dtype=f)
+        # the kernels' stress is V tau with one V = spacing**3: a part-filled particle's moduli and
+        # muscle are scaled by its fill instead
         k.load_materials(
             self.n,
             p.mass.astype(f),
-            p.mu.astype(f),
-            p.lam.astype(f),
-            self._actuation_weights().astype(f),
+            (p.mu * p.fill).astype(f),
+            (p.lam * p.fill).astype(f),
+            (self._actuation_weights() * p.fill[:, None]).astype(f),
             p.glued.astype(np.int32),
             np.ascontiguousarray(p.fibre.astype(f)),
         )
@@ -426,6 +434,7 @@ class Simulation:
         if n_material:
             full = np.empty((n, 3 + MAX_GROUPS), dtype=self.np_dtype)
             k.store_material_grad(n, full)
+            full[:, 1:] *= self.particles.fill[:, None]  # the kernels hold fill * (mu, lambda, weights)
             g_mat = full[:, :n_material]
         return g_state, g_act, g_mat
 

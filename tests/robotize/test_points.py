@@ -15,6 +15,7 @@ from diffusebot_cli.robotize.api import robotize_to_files
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import primitive_mesh
 from diffusebot_cli.robotize.robot import particle_spacing
+from diffusebot_cli.robotize.sap import ReconstructionError
 from diffusebot_cli.robotize.synthetic import chamfer, noisy_sample
 
 SHAPES = {
@@ -43,7 +44,7 @@ def _robotize(name, overrides=()):
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_noisy_cloud_becomes_the_right_solid(name):
     robot, truth, recipe = _robotize(name)
-    volume = len(robot.positions) * particle_spacing(recipe) ** 3
+    volume = robot.fill.sum() * particle_spacing(recipe) ** 3  # each particle holds its fill of a cell
     tol = 0.10 if name == "torus" else 0.05
     assert abs(volume / truth.volume - 1) < tol
     assert chamfer(robot.mesh, truth) < 0.02 * np.linalg.norm(truth.extents)
@@ -58,8 +59,8 @@ def test_interior_mask_matters():
     """With w = 1 the stray interior points drag the surface in: Chamfer grows on every shape."""
     worse = 0
     for name in ("capsule", "torus"):
-        masked, truth, _ = _robotize(name)
-        unmasked, _, _ = _robotize(name, ["robotize.inside_weight=1.0"])
+        masked, truth, _ = _robotize(name, ["robotize.sap_iterations=20"])  # the quick profile has no SAP steps
+        unmasked, _, _ = _robotize(name, ["robotize.sap_iterations=20", "robotize.inside_weight=1.0"])
         worse += chamfer(unmasked.mesh, truth) > 1.1 * chamfer(masked.mesh, truth)
     assert worse == 2
 
@@ -115,19 +116,27 @@ def test_clouds_that_cannot_be_robots_are_refused(tmp_path, points, message):
 
 
 def test_blurred_blob_falls_back_to_centroid_normals(monkeypatch):
-    """A volume-filling Gaussian cloud (an early x0_hat) with far strays: its PCA normals leave the
-    DPSR field open, the centroid-normal fallback closes it, and the strays set neither the scale
-    nor the shape."""
+    """A volume-filling Gaussian cloud (an early x0_hat) with far strays: when its PCA normals leave
+    the DPSR field open (forced here: with the weighted PCA of this blob they happen not to), the
+    centroid-normal fallback closes it, and the strays set neither the scale nor the shape."""
     import diffusebot_cli.robotize.points as points_module
 
     used = []
     original = points_module.centroid_normals
     monkeypatch.setattr(points_module, "centroid_normals", lambda *a: used.append(1) or original(*a))
+    fit = points_module.shape_as_points
+
+    def leaky_pca(target, normals, **kw):
+        if not used:
+            raise ReconstructionError("the reconstructed surface is open")
+        return fit(target, normals, **kw)
+
+    monkeypatch.setattr(points_module, "shape_as_points", leaky_pca)
     rng = np.random.default_rng(2)
     blob = rng.normal(size=(1000, 3)) * [0.3, 0.15, 0.2]
     strays = rng.uniform(-3, 3, size=(24, 3))
     robot = robotize_points(np.concatenate([blob, strays]), load_recipe("crawling"))
-    assert used and robot.mesh.is_watertight
+    assert used and robot.normal_estimator == "centroid" and robot.mesh.is_watertight
     extent = robot.positions.max(0) - robot.positions.min(0)
     # the blob's own proportions (0.3 : 0.15 : 0.2) survive, not the strays' cube
     assert extent[0] > 1.5 * extent[1] and extent[2] > 1.1 * extent[1]

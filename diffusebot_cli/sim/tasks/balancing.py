@@ -20,6 +20,7 @@ from diffusebot_cli.sim.tasks.base import (
     make_scene,
     robot_particles,
     sim_for,
+    solid_bounds,
     spacing_of,
 )
 
@@ -58,9 +59,9 @@ class Balancing(Task):
         st = recipe.setup
         size = np.asarray(st.platform_size, float)
         stick = Box((0.0, size[1] / 2, 0.0), tuple(size / 2))
-        p = robot.positions
-        mid = (p.min(0) + p.max(0)) / 2
-        offset = np.array([-mid[0], size[1] + 0.5 * spacing_of(recipe) - p[:, 1].min(), -mid[2]])
+        lo, hi = solid_bounds(robot, spacing_of(recipe))
+        mid = (lo + hi) / 2
+        offset = np.array([-mid[0], size[1] - lo[1], -mid[2]])
         parts = robot_particles(robot, recipe, offset)
         parts.v = np.tile(np.asarray(st.initial_velocity, float), (parts.n, 1))
         lo, hi = parts.x.min(0), parts.x.max(0)
@@ -69,7 +70,7 @@ class Balancing(Task):
         upper = hi + [0.06, rise + 0.02, 0.06]
         scene = make_scene(recipe, lower, upper, colliders=(stick,))
         voxel = max(st.iou_voxel, 2 * spacing_of(recipe))
-        return Episode(self.name, sim_for(recipe, scene, parts, arch), frames, None, len(p), offset,
+        return Episode(self.name, sim_for(recipe, scene, parts, arch), frames, None, len(robot.positions), offset,
                        info={"stick": stick, "voxel": voxel})
 
     def metric(self, traj, ep: Episode) -> float:

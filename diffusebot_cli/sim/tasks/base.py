@@ -30,6 +30,7 @@ class RobotSpec:
     actuator: np.ndarray  # (N,) int32, -1 passive
     fibre: np.ndarray  # (N, 3)
     stiffness: np.ndarray  # (N,)
+    fill: np.ndarray | None = None  # (N,) share of its lattice cell each particle fills; ones when None
 
     def __post_init__(self):
         self.positions = np.asarray(self.positions, dtype=np.float64).reshape(-1, 3)
@@ -37,12 +38,15 @@ class RobotSpec:
         self.actuator = np.asarray(self.actuator, dtype=np.int32).reshape(n)
         self.fibre = np.asarray(self.fibre, dtype=np.float64).reshape(n, 3)
         self.stiffness = np.asarray(self.stiffness, dtype=np.float64).reshape(n)
+        self.fill = np.ones(n) if self.fill is None else np.asarray(self.fill, dtype=np.float64).reshape(n)
         if n == 0:
             raise DiffusebotError("robot: positions is empty")
+        if not (self.fill.min() > 0 and self.fill.max() <= 1):
+            raise DiffusebotError("robot: fill must lie in (0, 1]")
 
     @staticmethod
     def from_data(data: dict[str, np.ndarray]) -> RobotSpec:
-        return RobotSpec(data["positions"], data["actuator"], data["fibre"], data["stiffness"])
+        return RobotSpec(data["positions"], data["actuator"], data["fibre"], data["stiffness"], data.get("fill"))
 
     @property
     def n_act(self) -> int:
@@ -150,13 +154,14 @@ def robot_particles(robot: RobotSpec, recipe: Any, offset: np.ndarray, glued: np
     n = len(robot.positions)
     return Particles(
         x=robot.positions + offset,
-        mass=np.full(n, s.density * h**3),
+        mass=s.density * h**3 * robot.fill,
         mu=mu,
         lam=lam,
         actuator=robot.actuator,
         fibre=robot.fibre,
         glued=np.zeros(n, bool) if glued is None else glued,
         body=np.zeros(n, np.int32),
+        fill=robot.fill,
     )
 
 
@@ -178,21 +183,31 @@ def sim_for(recipe: Any, scene: Scene, particles: Particles, arch: str) -> Simul
     return Simulation(scene, particles, arch=arch, dtype=DTYPES[recipe.sim.dtype])
 
 
+def solid_bounds(robot: RobotSpec, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper corners of the solid, each half a spacing beyond the outermost particles for
+    full particles and ``fill - 1/2`` spacings for part-filled ones (a surface particle's fill is
+    ``1/2`` plus its depth below the surface): a particle that appears at fill 0 leaves the bounds,
+    and so every placement made from them, unchanged."""
+    reach = (robot.fill[:, None] - 0.5) * spacing
+    return (robot.positions - reach).min(0), (robot.positions + reach).max(0)
+
+
 def on_ground(robot: RobotSpec, recipe: Any, x_center: float, z_center: float = 0.0) -> np.ndarray:
-    """Offset that puts the robot's lowest particles half a spacing above the ground at (x, z)."""
-    p = robot.positions
-    lo, hi = p.min(0), p.max(0)
-    return np.array([x_center - (lo[0] + hi[0]) / 2, 0.5 * spacing_of(recipe) - lo[1], z_center - (lo[2] + hi[2]) / 2])
+    """Offset that puts the robot's solid on the ground, centred at (x, z): full particles at the
+    bottom rest half a spacing above the ground."""
+    lo, hi = solid_bounds(robot, spacing_of(recipe))
+    return np.array([x_center - (lo[0] + hi[0]) / 2, -lo[1], z_center - (lo[2] + hi[2]) / 2])
 
 
 def default_controller(robot: RobotSpec, recipe: Any, frames: int) -> Controller | None:
     return prescribed_controller(recipe.setup, robot.n_act, frames)
 
 
-def com(x: torch.Tensor, mask: np.ndarray) -> torch.Tensor:
-    """Centre of mass (equal particle masses within a body) of the masked particles, (..., 3)."""
-    idx = torch.from_numpy(np.flatnonzero(mask))
-    return x.index_select(-2, idx).mean(-2)
+def com(x: torch.Tensor, ep: Episode, mask: np.ndarray) -> torch.Tensor:
+    """Centre of mass of the masked particles of ``ep``'s simulation, (..., 3)."""
+    idx = np.flatnonzero(mask)
+    mass = torch.as_tensor(ep.sim.particles.mass[idx], dtype=x.dtype)
+    return (x.index_select(-2, torch.from_numpy(idx)) * mass[:, None]).sum(-2) / mass.sum()
 
 
 def frame_positions(traj: Trajectory, frame: int) -> torch.Tensor:
@@ -202,9 +217,10 @@ def frame_positions(traj: Trajectory, frame: int) -> torch.Tensor:
 def order_groups_by(robot: RobotSpec, axis: int, descending: bool) -> RobotSpec:
     """Relabel actuator groups so group 0 has the largest (or smallest) centroid along ``axis``."""
     ids = robot.actuator
-    cent = [robot.positions[ids == g, axis].mean() if (ids == g).any() else 0.0 for g in range(robot.n_act)]
+    cent = [np.average(robot.positions[ids == g, axis], weights=robot.fill[ids == g]) if (ids == g).any() else 0.0
+            for g in range(robot.n_act)]
     order = np.argsort(cent)[::-1] if descending else np.argsort(cent)
     remap = np.full(robot.n_act + 1, -1, np.int32)
     remap[order] = np.arange(len(order))
     new = np.where(ids >= 0, remap[np.maximum(ids, 0)], -1).astype(np.int32)
-    return RobotSpec(robot.positions, new, robot.fibre, robot.stiffness)
+    return RobotSpec(robot.positions, new, robot.fibre, robot.stiffness, robot.fill)

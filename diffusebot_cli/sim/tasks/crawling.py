@@ -35,7 +35,7 @@ class Crawling(Task):
 
     def displacement(self, traj, ep: Episode) -> torch.Tensor:
         mask = ep.sim.particles.body == 0
-        return com(frame_positions(traj, -1), mask)[0] - com(frame_positions(traj, 0), mask)[0]
+        return com(frame_positions(traj, -1), ep, mask)[0] - com(frame_positions(traj, 0), ep, mask)[0]
 
     def metric(self, traj, ep: Episode) -> float:
         return float(abs(self.displacement(traj, ep).detach()))

@@ -31,21 +31,23 @@ from diffusebot_cli.sim.tasks.base import (
     order_groups_by,
     robot_particles,
     sim_for,
+    solid_bounds,
     spacing_of,
 )
 
 
-def finger_offset(positions: np.ndarray, setup, spacing: float) -> np.ndarray:
+def finger_offset(robot: RobotSpec, setup, spacing: float) -> np.ndarray:
     """Workspace -> scene translation of the left finger: tip ``fingertip_height`` above the
     ground, inner side ``finger_gap`` left of the cube (centred at x = 0, resting on the ground),
     and the whole finger left of the mirror plane x = 0 by at least half the gap."""
     size = np.asarray(setup.object_size, float)
-    lo, hi = positions.min(0), positions.max(0)
-    dy = setup.fingertip_height - lo[1]
+    positions = robot.positions
+    lo, hi = solid_bounds(robot, spacing)
+    dy = setup.fingertip_height + 0.5 * spacing - lo[1]
     cube_top = size[1] + 0.5 * spacing
     facing = positions[:, 1] + dy <= cube_top + setup.finger_gap  # the part beside the cube
     inner = positions[facing, 0].max()
-    dx = min(-size[0] / 2 - setup.finger_gap - inner, -setup.finger_gap / 2 - hi[0])
+    dx = min(-size[0] / 2 - setup.finger_gap - inner, -setup.finger_gap / 2 - hi[0] + 0.5 * spacing)
     return np.array([dx, dy, -(lo[2] + hi[2]) / 2])
 
 
@@ -60,7 +62,7 @@ class Gripping(Task):
         cube_c = np.array([0.0, size[1] / 2 + 0.5 * h, 0.0])
         # left finger: its outer group has the smaller x, so order ascending -> 0 outer, 1 inner
         robot = order_groups_by(robot, 0, descending=False)
-        offset = finger_offset(robot.positions, st, h)
+        offset = finger_offset(robot, st, h)
         left = robot_particles(robot, recipe, offset)
         top = left.x[:, 1].max()
         left.glued = left.x[:, 1] > top - 1.5 * h  # the topmost layer of the finger is clamped to the base
@@ -90,7 +92,7 @@ class Gripping(Task):
 
     def lift(self, traj, ep: Episode) -> torch.Tensor:
         mask = ep.sim.particles.body == 1
-        return com(frame_positions(traj, -1), mask)[1] - com(frame_positions(traj, 0), mask)[1]
+        return com(frame_positions(traj, -1), ep, mask)[1] - com(frame_positions(traj, 0), ep, mask)[1]
 
     def metric(self, traj, ep: Episode) -> float:
         return float(self.lift(traj, ep).detach())

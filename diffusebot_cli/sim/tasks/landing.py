@@ -21,6 +21,7 @@ from diffusebot_cli.sim.tasks.base import (
     make_scene,
     robot_particles,
     sim_for,
+    solid_bounds,
     spacing_of,
 )
 
@@ -34,12 +35,11 @@ class Landing(Task):
         size = np.asarray(st.target_size, float)
         target_top = np.array([0.0, size[1], 0.0])
         target = Box((0.0, size[1] / 2, 0.0), tuple(size / 2))
-        p = robot.positions
-        mid = (p.min(0) + p.max(0)) / 2
+        lo, hi = solid_bounds(robot, spacing_of(recipe))
         want = target_top + np.asarray(st.robot_offset, float)
-        offset = want - mid
-        # never start inside the target: lift until the lowest particle clears its top
-        offset[1] = max(offset[1], size[1] + spacing_of(recipe) - p[:, 1].min())
+        offset = want - (lo + hi) / 2
+        # never start inside the target: lift until the solid clears its top by half a spacing
+        offset[1] = max(offset[1], size[1] + 0.5 * spacing_of(recipe) - lo[1])
         parts = robot_particles(robot, recipe, offset)
         v = np.asarray(st.initial_velocity, float).copy()
         v[0] = abs(v[0]) * np.sign(target_top[0] - want[0]) if want[0] != target_top[0] else v[0]
@@ -48,12 +48,12 @@ class Landing(Task):
         lower = np.minimum(lo, target_top - size / 2) - [0.08, 0, 0.02]
         upper = np.maximum(hi, target_top + size / 2) + [0.08, 0.02, 0.02]
         scene = make_scene(recipe, lower, upper, colliders=(target,))
-        return Episode(self.name, sim_for(recipe, scene, parts, arch), frames, None, len(p), offset,
+        return Episode(self.name, sim_for(recipe, scene, parts, arch), frames, None, len(robot.positions), offset,
                        info={"target": target, "target_point": target_top})
 
     def distance(self, traj, ep: Episode) -> torch.Tensor:
         target = torch.tensor(ep.info["target_point"], dtype=traj.states[0].dtype)
-        return torch.linalg.vector_norm(com(frame_positions(traj, -1), ep.sim.particles.body == 0) - target)
+        return torch.linalg.vector_norm(com(frame_positions(traj, -1), ep, ep.sim.particles.body == 0) - target)
 
     def metric(self, traj, ep: Episode) -> float:
         return float(torch.exp(-self.distance(traj, ep).detach()))

@@ -1,0 +1,71 @@
+"""Does the prior have variation for a task to exploit? Seeded samples from a dozen hand-written
+prompts, the null condition and the task's shipped embedding, scored on the same seeds (the loops
+issue's "the best prompt against the null condition").
+
+Usage: python benchmarks/prompt_conditions.py [--task crawling] [--n 20] [--seed 0] [--workers 2]
+           [--profile quick] [-o results/prompts_crawling.json]
+Every condition draws sample i from the same x_T (``TableRun.sample_scores``, the sampler and
+scoring of Table 1's rows). Prints each condition's mean score and its paired difference from the
+null condition (95% t interval, paired t-test and Wilcoxon p-values); the JSON keeps the per-seed scores.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diffusebot_cli.design.paper_tables import MANUAL_TEXT, TableRun
+from diffusebot_cli.design.stats import describe, paired
+from diffusebot_cli.prior.generate import task_embedding_path
+from diffusebot_cli.prior.text import embed_prompts
+
+PROMPTS = (
+    "a quadruped with four short thick legs",
+    "a quadruped with four long thin legs",
+    "an insect with six short thick legs",
+    "an eight-legged creature",
+    "a shelled animal with four stubby legs",
+    "a snake",
+    "a rectangular block",
+    "a flat disk",
+    "a wedge",
+    "a comb with short teeth",
+    "a table with four legs",
+    MANUAL_TEXT,
+)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--task", default="crawling")
+    parser.add_argument("--n", type=int, default=20)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("-o", "--output", type=Path)
+    args = parser.parse_args()
+
+    conditions = {"null": None, "shipped embedding": np.load(task_embedding_path(args.task))}
+    conditions.update(zip(PROMPTS, embed_prompts(list(PROMPTS))))
+    scores: dict[str, list[float]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        run = TableRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
+        dim = len(conditions["shipped embedding"])
+        for name, cond in conditions.items():
+            start = time.perf_counter()
+            scores[name] = run.sample_scores(args.task, np.zeros(dim, np.float32) if cond is None else cond)
+            print(f"{name}: mean {np.mean(scores[name]):.5f} ± {np.std(scores[name], ddof=1):.5f} "
+                  f"({time.perf_counter() - start:.0f} s)", flush=True)
+    vs_null = {name: paired(s, scores["null"]) for name, s in scores.items() if name != "null"}
+    for name, r in sorted(vs_null.items(), key=lambda kv: -kv[1]["mean_diff"]):
+        print(f"{name} - null: {describe(r)}")
+    if args.output:
+        args.output.write_text(json.dumps({"task": args.task, "profile": args.profile, "seed": args.seed, "n": args.n,
+                                           "scores": scores, "vs_null": vs_null}, indent=1))
+
+
+if __name__ == "__main__":
+    main()

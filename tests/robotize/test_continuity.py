@@ -1,0 +1,105 @@
+"""The robot changes continuously with its sample (the loops issue): part-filled surface particles,
+smoothly weighted normal neighbourhoods, and a placement that ignores a particle joining at fill 0."""
+
+import numpy as np
+import pytest
+import torch
+import trimesh
+
+from diffusebot_cli.design.objective import robot_spec
+from diffusebot_cli.prior.generate import task_embedding_path
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.robotize.normals import centroid_normals
+from diffusebot_cli.robotize.points import RunRobotizer, carry_labels
+from diffusebot_cli.robotize.solidify import soft_solidify, solidify
+from diffusebot_cli.sim.simulate import evaluate
+from diffusebot_cli.sim.tasks import RobotSpec
+from diffusebot_cli.sim.tasks.base import solid_bounds
+from tests.sim import robots
+
+H = 0.005
+
+
+def _box_depth(half):
+    """Exact signed depth below the surface of an origin-centred box (inside positive)."""
+
+    def depth(p):
+        q = np.abs(p) - half
+        outside = np.linalg.norm(np.maximum(q, 0), axis=1)
+        return -(outside + np.minimum(q.max(axis=1), 0))
+
+    return depth
+
+
+def test_soft_fill_holds_the_volume_and_moves_continuously_with_the_surface():
+    half = np.array([0.0302, 0.0201, 0.0227])
+    box = trimesh.creation.box(2 * half)
+    steps = np.linspace(0, H, 41)
+    volumes, counts = [], []
+    for shift in steps:
+        mesh = box.copy().apply_translation([shift, 0, 0])
+        pos, fill = soft_solidify(mesh, H, lambda p, s=shift: _box_depth(half)(p - [s, 0, 0]))
+        volumes.append(fill.sum() * H**3)
+        counts.append(len(solidify(mesh, H)))
+    volumes = np.array(volumes)
+    # whole faces of full particles come and go as the box slides across the lattice ...
+    assert np.abs(np.diff(counts)).max() >= 20
+    # ... while the filled volume stays the box's (to the corner and edge terms) and moves smoothly
+    assert np.abs(volumes / np.prod(2 * half) - 1).max() < 0.03
+    assert np.abs(np.diff(volumes)).max() < 0.01 * volumes.mean()
+
+
+def test_a_swapped_kth_neighbour_does_not_move_a_centroid_normal():
+    rng = np.random.default_rng(0)
+    cloud = rng.normal(size=(200, 3))
+    d = np.linalg.norm(cloud - cloud[0], axis=1)
+    order = np.argsort(d)
+    k = 8
+    # put two points at (almost) the same distance as point 0's last neighbour and swap them
+    a, b = order[2 * k - 1], order[2 * k]
+    before = cloud.copy()
+    before[b] = cloud[0] + (cloud[b] - cloud[0]) * (d[a] * (1 + 1e-9)) / d[b]
+    after = before.copy()
+    after[b] = cloud[0] + (cloud[b] - cloud[0]) * (d[a] * (1 - 1e-9)) / d[b]
+    n0, n1 = centroid_normals(before, k)[0], centroid_normals(after, k)[0]
+    assert np.linalg.norm(n1 - n0) < 1e-6
+
+
+def test_a_particle_joining_at_zero_fill_changes_neither_placement_nor_score():
+    q = robots.quadruped(H)
+    # one more particle under a foot, at a fill of almost nothing
+    foot = q.positions[np.argmin(q.positions[:, 1])]
+    extra = foot - [0, H, 0]
+    joined = RobotSpec(np.vstack([q.positions, extra]), np.append(q.actuator, q.actuator[0]),
+                       np.vstack([q.fibre, q.fibre[:1]]), np.append(q.stiffness, q.stiffness[0]),
+                       np.append(q.fill, 1e-7))
+    lo0, hi0 = solid_bounds(q, H)
+    lo1, hi1 = solid_bounds(joined, H)
+    assert np.allclose(lo0, lo1, atol=1e-9) and np.allclose(hi0, hi1, atol=1e-9)
+    recipe = load_recipe("crawling", "quick")
+    s0, s1 = evaluate(q, recipe, arch="cpu").metric, evaluate(joined, recipe, arch="cpu").metric
+    assert s1 == pytest.approx(s0, rel=1e-4)
+
+
+@pytest.mark.parametrize("task", ["crawling", "hurdling"])
+def test_noise_of_1e4_barely_changes_labels_and_score(task):
+    """The loops issue's done-when: 1e-4 of the body's size in Gaussian noise on a sample changes
+    < 2% of the actuator labels and the score by < 5%, on seeds 0-3 of the shipped embedding."""
+    torch.set_num_threads(1)
+    model, _ = load_prior()
+    recipe = load_recipe(task, "quick")
+    cond = torch.from_numpy(np.load(task_embedding_path(task)))
+    for seed in range(4):
+        x = sample(model, cond, n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
+                   guidance=recipe.prior.guidance_scale, precision=recipe.prior.precision,
+                   generator=torch.Generator().manual_seed(seed)).x0[0].numpy()
+        noisy = x + np.random.default_rng(seed).normal(0, 1e-4 * np.ptp(x, axis=0).max(), x.shape)
+        run = RunRobotizer(recipe)
+        first, second = run(x), run(noisy.astype(np.float32))
+        agree = np.mean(carry_labels(first.positions, first.actuator, second.positions) == second.actuator)
+        s0 = evaluate(robot_spec(first), recipe, arch="cpu").metric
+        s1 = evaluate(robot_spec(second), recipe, arch="cpu").metric
+        assert agree > 0.98, (seed, agree)
+        assert abs(s1 - s0) < 0.05 * abs(s0), (seed, s0, s1)
