@@ -1,0 +1,68 @@
+"""Does embedding optimisation beat the null condition? Independent Algorithm 1 runs (``--seeds``),
+each scored against the null condition on the same n samples (the loops issue's replicates).
+
+Usage: python benchmarks/eo_vs_null.py [--tasks crawling,landing] [--seeds 0,1,2] [--n 20]
+           [--workers 2] [--profile quick] [--set key=value ...] [-o results/eo_vs_null.json]
+For each task: the null condition's n seeded samples (seeds 0..n-1, Table 1's "none" row), then for
+each run seed an ``embed_opt_for_task`` run from scratch and the same n samples from its final c.
+Prints each run's paired difference from null (95% t interval, paired t-test and Wilcoxon
+p-values) and the run's cost; the JSON keeps the per-seed scores and each run's history.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from diffusebot_cli.artifacts import read_artifact
+from diffusebot_cli.design.embed_opt import embed_opt_for_task
+from diffusebot_cli.design.paper_tables import TableRun
+from diffusebot_cli.design.stats import describe, paired
+from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.recipes import load_recipe
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--tasks", default="crawling,landing")
+    parser.add_argument("--seeds", default="0,1,2")
+    parser.add_argument("--n", type=int, default=20)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("-o", "--output", type=Path)
+    args = parser.parse_args()
+
+    result = {"profile": args.profile, "sets": args.sets, "n": args.n, "tasks": {}}
+    dim = load_prior(None)[0].config.cond_dim
+    with tempfile.TemporaryDirectory() as tmp:
+        run = TableRun(Path(tmp), profile=args.profile, n=args.n, seed=0, workers=args.workers)
+        run.recipe = lambda task: load_recipe(task, args.profile, args.sets)
+        for task in args.tasks.split(","):
+            start = time.perf_counter()
+            null = run.sample_scores(task, np.zeros(dim, np.float32))
+            print(f"{task} null: mean {np.mean(null):.5f} ± {np.std(null, ddof=1):.5f} ({time.perf_counter() - start:.0f} s)",
+                  flush=True)
+            runs = {}
+            for seed in (int(s) for s in args.seeds.split(",")):
+                start = time.perf_counter()
+                out = Path(tmp) / f"{task}-{seed}" / "embedding.h5"
+                state = embed_opt_for_task(run.recipe(task), out, seed=seed, workers=args.workers)
+                eo_wall = time.perf_counter() - start
+                c = read_artifact(out, "embedding").data["embedding"]
+                scores = run.sample_scores(task, c)
+                r = paired(scores, null)
+                runs[seed] = {"scores": scores, "vs_null": r, "eo_wall_s": eo_wall, "history": state.history,
+                              "norm": float(np.linalg.norm(c))}
+                print(f"{task} EO seed {seed}: mean {np.mean(scores):.5f}; EO - null {describe(r)} "
+                      f"(EO run {eo_wall:.0f} s)", flush=True)
+            result["tasks"][task] = {"null": null, "runs": runs}
+            if args.output:
+                args.output.write_text(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
