@@ -219,7 +219,10 @@ class CodesignConfig:
         "a physics term of epsilon's size moves x_t by ~1e-5 per step: docs/RESULTS.md)"
     )
     kappa: float = _f(1e4, "weight of the simulator gradient in Eq. 6 (Table 4), before renorm_scale caps it")
-    gamma: float = _f(0.01, "controller learning rate (Eq. 7); 0 for passive tasks")
+    gamma: float = _f(
+        0.01, "controller step (Eq. 7) relative to each parameter tensor's RMS (Adam's learning rate is gamma x RMS); "
+        "0 for passive tasks"
+    )
     renorm_scale: float = _f(10.0, "cap on the physics term's RMS, in units of epsilon's RMS (Table 4's renorm scale)")
     reset_controller: bool = _f(False, "reset the controller at each diffusion step instead of inheriting it")
     finetune_steps: int = _f(0, "controller fine-tuning steps after sampling")

@@ -7,7 +7,7 @@ The prior's sampler runs from x_T. At the diffusion times t_max, t_max - delta_t
     g       = dL/dx_t = dL/dsolid . dsolid/dx0_hat . dx0_hat/dx_t                  (Sec. 2.3)
             (simulator -> Gaussian-kernel map -> 1/sqrt(abar_t), eps held fixed)
     x_t    <- x_t + sigma^2/2 (score(x_t) - cap(kappa g)) + sigma z              (Eq. 6)
-    phi    <- phi - gamma * Adam(dL/dphi)                                           (Eq. 7)
+    phi    <- phi - gamma * RMS(phi) * Adam(dL/dphi)                                (Eq. 7)
 
 with score(x_t) = -eps_hat / sqrt(1 - abar_t) (the denoiser's score, Eq. 12-13, of which Eq. 6
 writes the epsilon form) and the physics term kappa g capped at ``renorm_scale`` times the RMS of
@@ -19,8 +19,8 @@ be rescaled to 10 eps and then multiplied by kappa, 2e4-6e4 times the score term
 sigma^2 = sigma_scale * beta_t, with beta_t the sampled schedule's (the respaced step that reaches
 t, ``prior.steps`` of them, not the 1,024-step schedule's). Every co-design step records the RMS
 of both terms (``CodesignStep.score_term``, ``physics_term``). The controller step descends the
-loss (Eq. 7 writes the ascent form of the same update) with Adam, whose normalised steps make
-gamma a learning rate.
+loss (Eq. 7 writes the ascent form of the same update) with Adam, whose normalised steps, scaled
+by each parameter tensor's RMS, make gamma the relative step (``controller_optimizer``).
 
 Langevin noise comes from its own generator, so the sampler's random stream is untouched: with
 kappa = 0 and gamma = 0 co-design is off and the result equals the plain sampler's for the seed.
@@ -126,13 +126,24 @@ def codesign_times(cfg: CodesignConfig) -> list[int]:
     return list(range(cfg.t_max, cfg.t_min - 1, -cfg.delta_t))
 
 
+def controller_optimizer(params: list[torch.Tensor], gamma: float) -> torch.optim.Adam | None:
+    """Eq. 7's optimiser: Adam with a learning rate of gamma times each parameter tensor's RMS, so
+    gamma is the relative step. With one learning rate gamma for all, a sine controller moved by
+    0.02-0.1% of its norm per co-design step: its 30 Hz frequencies set the norm and shifted by
+    0.03%, while its 0.3 amplitude changed by 3% (docs/RESULTS.md). None when nothing is learned."""
+    if not params or gamma <= 0:
+        return None
+    groups = [{"params": [p], "lr": gamma * max(float(p.detach().pow(2).mean().sqrt()), 1e-3)} for p in params]
+    return torch.optim.Adam(groups)
+
+
 class _DesignStepper:
     """The K Langevin steps of Eq. 6 and the controller updates of Eq. 7 at one diffusion time."""
 
     def __init__(self, cfg: CodesignConfig, objective: Objective, robotize: Robotizer, alpha: float, noise: torch.Generator):
         self.cfg, self.objective, self.robotize, self.alpha, self.noise = cfg, objective, robotize, alpha, noise
         params = objective.controller_parameters()
-        self.control_opt = torch.optim.Adam(params, lr=cfg.gamma) if params and cfg.gamma > 0 else None
+        self.control_opt = controller_optimizer(params, cfg.gamma)
         self.simulations = 0
 
     def loss_and_grad(self, x0_hat: torch.Tensor) -> tuple[float, float, torch.Tensor]:
@@ -311,8 +322,7 @@ class CodesignOutcome:
 
 def finetune_controller(objective, robot: Robot, steps: int, lr: float) -> float:
     """Adam on the controller for ``steps`` simulations of the final robot; returns the final score."""
-    params = objective.controller_parameters()
-    opt = torch.optim.Adam(params, lr=lr) if params and steps > 0 and lr > 0 else None
+    opt = controller_optimizer(objective.controller_parameters(), lr) if steps > 0 else None
     for _ in range(steps if opt is not None else 0):
         episode, traj = objective.rollout(robot)
         if traj.failed:

@@ -147,3 +147,21 @@ def test_codesign_end_to_end_lowers_the_loss_against_the_same_seeds_without_it()
             losses[kappa].append(float(np.var(x0[:, 1]) / np.var(x0[:, 0])))
     gain = np.array(losses[0.0]) - np.array(losses[1e4])
     assert (gain > 0).all(), losses
+
+
+def test_eq7_moves_every_controller_parameter_by_gamma_of_its_scale():
+    """Adam's first step is lr per element: with lr = gamma x RMS each tensor moves by gamma of its
+    own scale, the 30 Hz frequencies as much as the 0.3 amplitude (one lr for all moved the
+    frequencies by 0.03% and the amplitude by 3%)."""
+    from diffusebot_cli.design.codesign import controller_optimizer
+    from diffusebot_cli.sim.controllers import SineController
+
+    ctrl = SineController(frequency=30.0, amplitude=np.full((1, 4), 0.3), phase=np.array([[1.57, 4.71, 0.0, 3.14]]))
+    params = list(ctrl.parameters())
+    before = [p.detach().clone() for p in params]
+    opt = controller_optimizer(params, 0.01)
+    sum((p * torch.linspace(1, 2, p.numel()).reshape(p.shape)).sum() for p in params).backward()
+    opt.step()
+    for p, b in zip(params, before):
+        rel = float((p.detach() - b).norm() / b.norm())
+        assert rel == pytest.approx(0.01, rel=0.02), (p.shape, rel)
