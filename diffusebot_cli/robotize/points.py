@@ -1,8 +1,9 @@
 """Point cloud (a diffusion sample x0_hat) -> robot: the full robotizing of paper Sec. 2.3.
 
 drop far strays -> normalise into the workspace -> PCA normals (neighbourhood-centroid normals
-for blurred blobs where those leave the surface open) -> DPSR -> Shape-As-Points (modified Chamfer) ->
-marching cubes, largest component -> solid particles on the lattice -> k-means actuators.
+for blurred blobs where those leave the surface open) -> DPSR -> Shape-As-Points (modified Chamfer;
+``robotize.sap_iterations``, 0 at the quick profile) -> marching cubes, largest component ->
+particles on the lattice, each with the share of its cell the solid fills -> k-means actuators.
 The returned :class:`Robot` keeps the source points and the normalisation, which is all that
 :func:`~diffusebot_cli.robotize.gradmap.solid_from_sample` needs to carry d loss / d solid back
 to d loss / d x0_hat.
