@@ -169,6 +169,7 @@ def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
             run.codesign_row("EO + CD"),
         ),
         tasks,
+        orderings=(("EO", "none"), ("EO + CD", "EO")),
     )
 
 
@@ -187,7 +188,8 @@ def table2(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
 
     rows = tuple(baseline_row(method) for method in BASELINES)
     rows += (run.codesign_row("DiffuseBot", best_only=True),)
-    return TableSpec("Table 2", "comparison with baselines (best of initialisations / samples)", rows, tasks)
+    return TableSpec("Table 2", "comparison with baselines (best of initialisations / samples)", rows, tasks,
+                     orderings=tuple(("DiffuseBot", method) for method in BASELINES))
 
 
 def table5(run: TableRun) -> TableSpec:
@@ -208,6 +210,7 @@ def table5(run: TableRun) -> TableSpec:
             run.sample_row("EO", run.optimised),
         ),
         ("crawling",),
+        orderings=(("EO", "MT"), ("EO", "FT")),
     )
 
 
@@ -224,7 +227,9 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
     if not kept:
         names = ", ".join(row.label for row in spec.rows)
         raise DiffusebotError(f"--rows: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
-    return TableSpec(spec.name, spec.caption, kept, spec.tasks)
+    labels = {row.label for row in kept}
+    orderings = tuple(pair for pair in spec.orderings if set(pair) <= labels)
+    return TableSpec(spec.name, spec.caption, kept, spec.tasks, orderings)
 
 
 def run_tables(

@@ -5,7 +5,11 @@ computed by a row function and cached as JSON in the run folder (``cells/table_1
 the moment it finishes, so a killed run continues where it stopped. A cell is keyed by the content
 its scores depend on (the row's key function, see :mod:`~diffusebot_cli.design.cache_key`): one
 cached from another seed, n, recipe, prior or condition is recomputed. The output is Markdown
-(mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table.
+(mean +- std and the sample count per cell), CSV (one line per cell) and a PNG bar chart per table,
+and for every pair of rows the paper orders (``TableSpec.orderings``: EO above none, ...) the
+paired difference over the same seeds with its 95% t interval and the Wilcoxon signed-rank
+p-value (``design/stats.py``; Wilcoxon because n = 20 task scores are far from normal), in the
+Markdown, in ``<name>_paired.csv`` and as stars on the chart.
 Each cell also records the wall time it took, so a table built over several resumed runs still
 says what it cost.
 """
@@ -28,6 +32,7 @@ import numpy as np
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.cache_key import Parts, key_mismatch, key_record
+from diffusebot_cli.design.stats import paired
 
 # row function: (task) -> scores of that method on that task
 RowFn = Callable[[str], Sequence[float]]
@@ -45,12 +50,18 @@ class Row(NamedTuple):
 
 @dataclass(frozen=True)
 class TableSpec:
-    """A table's name, caption, and its rows in display order."""
+    """A table's name, caption, its rows in display order, and the pairs of rows (better, worse)
+    the paper orders."""
 
     name: str
     caption: str
     rows: tuple[Row, ...]
     tasks: tuple[str, ...]
+    orderings: tuple[tuple[str, str], ...] = ()
+
+
+# a paired difference counts as significant at this Wilcoxon p-value
+ALPHA = 0.05
 
 
 def _slug(text: str) -> str:
@@ -104,6 +115,23 @@ def _stats(scores: Sequence[float]) -> tuple[float, float, int]:
     return float(arr.mean()), float(arr.std()), len(arr)
 
 
+def paired_cells(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> dict[tuple[str, str, str], dict | None]:
+    """For each ordering (a, b) and task: :func:`~diffusebot_cli.design.stats.paired` of a's scores
+    minus b's, seed by seed; None where the two cells differ in length or hold one score (best-of
+    cells), which pairs nothing."""
+    out: dict[tuple[str, str, str], dict | None] = {}
+    for a, b in spec.orderings:
+        for task in spec.tasks:
+            sa, sb = cells[(a, task)].scores, cells[(b, task)].scores
+            out[(a, b, task)] = paired(sa, sb) if len(sa) == len(sb) > 1 else None
+    return out
+
+
+def significant(r: dict | None) -> bool:
+    """The better row is ahead, at Wilcoxon p < ALPHA."""
+    return r is not None and r["mean_diff"] > 0 and r["p_wilcoxon"] < ALPHA
+
+
 def wall_time_line(cells: dict[tuple[str, str], Cell]) -> str:
     """What the cells cost: total wall minutes of the timed ones, and how many carry no time."""
     timed = [c.wall_s for c in cells.values() if c.wall_s is not None]
@@ -131,8 +159,45 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
             text = f"{mean:.3f} ({n})" if n == 1 else f"{mean:.3f} ± {std:.3f} ({n})"  # best-of cells hold one value
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
+    if spec.orderings:
+        lines += [
+            "",
+            f"Paired differences over the same seeds (row - row: mean [95% t interval], Wilcoxon p; "
+            f"**bold**: ahead at p < {ALPHA}):",
+            "",
+            "| pair | " + " | ".join(spec.tasks) + " |",
+            "|---|" + "---|" * len(spec.tasks),
+        ]
+        pairs = paired_cells(spec, cells)
+        for a, b in spec.orderings:
+            parts = []
+            for task in spec.tasks:
+                r = pairs[(a, b, task)]
+                if r is None:
+                    parts.append("not paired (n = 1)")
+                    continue
+                text = f"{r['mean_diff']:+.4f} [{r['ci95'][0]:+.4f}, {r['ci95'][1]:+.4f}] p = {r['p_wilcoxon']:.2g}"
+                parts.append(f"**{text}**" if significant(r) else text)
+            lines.append(f"| {a} - {b} | " + " | ".join(parts) + " |")
     lines += ["", wall_time_line(cells)]
     return "\n".join(lines) + "\n"
+
+
+def paired_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
+    """One line per ordering and task: better, worse, task, n, mean_diff, ci_low, ci_high, p_t,
+    p_wilcoxon, wins, significant (empty statistics where the cells are not paired)."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["table", "better", "worse", "task", "n", "mean_diff", "ci_low", "ci_high", "p_t", "p_wilcoxon",
+                     "wins", "significant"])
+    for (a, b, task), r in paired_cells(spec, cells).items():
+        if r is None:
+            writer.writerow([spec.name, a, b, task, "", "", "", "", "", "", "", ""])
+            continue
+        writer.writerow([spec.name, a, b, task, r["n"], f"{r['mean_diff']:.6g}", f"{r['ci95'][0]:.6g}",
+                         f"{r['ci95'][1]:.6g}", f"{r['p_t']:.4g}", f"{r['p_wilcoxon']:.4g}", r["wins"],
+                         int(significant(r))])
+    return buf.getvalue()
 
 
 def to_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
@@ -156,11 +221,17 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    pairs = paired_cells(spec, cells)
     fig, axes = plt.subplots(1, len(spec.tasks), figsize=(3.0 * len(spec.tasks), 3.2), squeeze=False)
     colors = plt.cm.tab10(np.arange(len(spec.rows)))
     for ax, task in zip(axes[0], spec.tasks):
         stats = [_stats(cells[(row.label, task)].scores) for row in spec.rows]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
+        labels = [row.label for row in spec.rows]
+        for a, b in spec.orderings:  # a star over the better row for each ordering it wins significantly
+            if significant(pairs[(a, b, task)]):
+                i = labels.index(a)
+                ax.annotate(f"*>{b}", (i, stats[i][0] + stats[i][1]), ha="center", va="bottom", fontsize=7)
         ax.set_title(task)
         ax.set_xticks([])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
@@ -174,11 +245,16 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
 
 
 def write_table(spec: TableSpec, folder: Path) -> dict[str, Path]:
-    """Compute (or load) every cell and write ``<name>.md``, ``<name>.csv`` and ``<name>.png`` into ``folder``."""
+    """Compute (or load) every cell and write ``<name>.md``, ``<name>.csv``, ``<name>.png`` and, for a
+    table with orderings, ``<name>_paired.csv`` into ``folder``."""
     cells = compute_table(spec, folder)
     slug = _slug(spec.name).replace("_", "")
     outputs = {"md": folder / f"{slug}.md", "csv": folder / f"{slug}.csv", "png": folder / f"{slug}.png"}
-    for kind, text in (("md", to_markdown(spec, cells)), ("csv", to_csv(spec, cells))):
+    texts = [("md", to_markdown(spec, cells)), ("csv", to_csv(spec, cells))]
+    if spec.orderings:
+        outputs["paired_csv"] = folder / f"{slug}_paired.csv"
+        texts.append(("paired_csv", paired_csv(spec, cells)))
+    for kind, text in texts:
         with atomic_path(outputs[kind]) as tmp:
             tmp.write_text(text)
     bar_chart(spec, cells, outputs["png"])

@@ -219,3 +219,33 @@ def test_the_table_runs_embed_opt_afresh_over_a_checkpoint_of_other_content(tmp_
         del fh.attrs["content_key"]  # a checkpoint from before keys
     paper_tables.TableRun(tmp_path).embedding("crawling")
     assert resumed.pop() is False
+
+
+def test_ordered_rows_get_paired_differences_in_markdown_and_csv(tmp_path):
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=20)
+    gain = {"crawling": 0.5, "landing": 0.0}  # EO ahead on crawling only
+
+    def row(label, fn):
+        return Row(label, fn, lambda task: {"label": label})
+
+    table = TableSpec(
+        "Table 1", "stand-in",
+        (row("none", lambda task: list(base)),
+         row("EO", lambda task: list(base + gain[task] + 0.1 * rng.normal(size=20)))),
+        ("crawling", "landing"), orderings=(("EO", "none"),),
+    )
+    out = write_table(table, tmp_path)
+    md = out["md"].read_text()
+    line = next(ln for ln in md.splitlines() if ln.startswith("| EO - none |"))
+    crawling, landing = line.split("|")[2:4]
+    assert crawling.strip().startswith("**+0.5") and "p = " in crawling
+    assert not landing.strip().startswith("**")
+    rows = {r["task"]: r for r in csv.DictReader(io.StringIO(out["paired_csv"].read_text()))}
+    assert rows["crawling"]["significant"] == "1" and rows["landing"]["significant"] == "0"
+    assert float(rows["crawling"]["ci_low"]) > 0.4 and rows["crawling"]["n"] == "20"
+    # a best-of cell (one value) pairs nothing, and says so
+    single = TableSpec("Table 2", "best of", (row("particle", lambda task: [0.2]), row("DiffuseBot", lambda task: [0.3])),
+                       ("crawling",), orderings=(("DiffuseBot", "particle"),))
+    assert "not paired (n = 1)" in write_table(single, tmp_path / "t2")["md"].read_text()
+    assert select_rows(table, ("eo",)).orderings == ()
