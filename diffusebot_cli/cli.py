@@ -11,6 +11,7 @@ import typer
 
 from diffusebot_cli import __version__, console
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.outputs import check_output
 
 app = typer.Typer(
     name="diffusebot",
@@ -117,6 +118,8 @@ def robotize_command(
     """Turn a point cloud, a mesh or a primitive into a simulatable robot (solid particles, actuators, stiffness)."""
     from diffusebot_cli.robotize.api import robotize_to_files
 
+    check_output(output, "-o", kind="robot", inputs=[source, mesh])
+    check_output(png, "--png", suffixes=(".png",), inputs=[source, mesh])
     loaded = load_task_recipe(task, recipe, profile, sets)
     written = robotize_to_files(
         loaded, output, source=source, index=index, mesh=mesh, primitive=primitive, png=png, seed=OPTIONS["seed"]
@@ -149,8 +152,9 @@ def simulate_command(
 
     if frames is not None and frames <= 0:
         raise DiffusebotError(f"--frames must be positive, got {frames}")
-    if video is not None and video.suffix.lower() not in (".mp4", ".gif"):
-        raise DiffusebotError(f"--video {video}: expected a .mp4 or .gif file name")
+    check_output(output, "-o", kind="rollout", inputs=[robot, controller])
+    check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[robot, controller])
+    check_output(png, "--png", suffixes=(".png",), inputs=[robot, controller])
     if task is None:
         task = str(read_artifact(robot, ("robot", "design")).attrs.get("task", ""))
         if not task:
@@ -206,6 +210,9 @@ def generate_command(
 
     if sampler not in ("ddim", "ddpm"):
         raise DiffusebotError(f"--sampler must be ddim or ddpm, got '{sampler}'")
+    check_output(output, "-o", kind="samples", inputs=[embedding, weights])
+    check_output(ply, "--ply", folder=True, inputs=[embedding, weights])
+    check_output(png, "--png", suffixes=(".png",), inputs=[embedding, weights])
     seed = OPTIONS["seed"] if seed is None else seed
     with console.progress("sampling", total=steps) as bar:
         result = generate_samples(
@@ -285,6 +292,7 @@ def embed_opt_command(
     ] = "embedding",
     prompt: Annotated[str, typer.Option("--prompt", help="text condition of --mode text (starting c otherwise)")] = "",
     resume: Annotated[bool, typer.Option("--resume", help="continue the run at --output from its last epoch")] = False,
+    force: Annotated[bool, typer.Option("--force", help="start over, replacing the run at --output")] = False,
     workers: WorkersOpt = 0,
     ray_address: RayAddressOpt = None,
     ray: RayOpt = False,
@@ -297,6 +305,7 @@ def embed_opt_command(
 
     loaded = load_task_recipe(task, recipe, profile, sets)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
+    check_output(out, "-o", kind="embedding")
     state = embed_opt_for_task(
         loaded,
         out,
@@ -304,6 +313,7 @@ def embed_opt_command(
         prompt=prompt,
         seed=OPTIONS["seed"],
         resume=resume,
+        force=force,
         workers=workers,
         ray_address=_fan_out(ray_address, ray, workers),
     )
@@ -341,6 +351,10 @@ def codesign_command(
     from diffusebot_cli.design.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
 
     overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
+    condition_file = None if embedding in (None, "null") else Path(embedding)
+    check_output(output, "-o", kind="design", inputs=[condition_file])
+    check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[condition_file])
+    check_output(evolution_png, "--evolution-png", suffixes=(".png",), inputs=[condition_file])
     loaded = load_task_recipe(task, recipe, profile, overrides)
     cond, extra, parents = codesign_conditions(loaded, embedding, feedback, feedback_scale)
     best, outcomes = codesign_for_task(
@@ -386,6 +400,7 @@ def baseline_command(
     from diffusebot_cli.design.baselines.run import baseline_steps, check_method, run_baseline, write_baseline
 
     check_method(method)
+    check_output(output, "-o", kind="design")
     if inits is not None and inits < 1:
         raise DiffusebotError(f"--inits must be at least 1, got {inits}")
     loaded = load_task_recipe(task, recipe, profile, sets)
@@ -428,6 +443,7 @@ def table_command(
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     for task in task_list:
         recipe_path(task)  # an unknown task stops here, before hours of work
+    check_output(output, "-o", folder=True)
     run = TableRun(
         output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_fan_out(ray_address, ray, workers)
     )
@@ -460,6 +476,12 @@ def export_command(
     """Write fabrication files: a watertight mesh in mm, actuator regions, the controller, a lattice infill."""
     from diffusebot_cli.export.api import ExportOptions, export_design
 
+    sources = [design, rollout]
+    for flag, path, suffix in (("--stl", stl, ".stl"), ("--obj", obj, ".obj"), ("--ply", ply, ".ply")):
+        check_output(path, flag, suffixes=(suffix,), inputs=sources)
+    check_output(actuators, "--actuators", folder=True, inputs=sources)
+    check_output(controller, "--controller", suffixes=(".csv", ".json"), inputs=sources)
+    check_output(png, "--png", suffixes=(".png",), inputs=sources)
     opts = ExportOptions(
         meshes=[p for p in (stl, obj, ply) if p is not None],
         size_mm=size_mm,

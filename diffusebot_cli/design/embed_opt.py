@@ -371,23 +371,33 @@ def embed_opt_for_task(
     prompt: str = "",
     seed: int = 0,
     resume: bool = False,
+    force: bool = False,
     workers: int = 0,
     ray_address: str | None = None,
     arch: str | None = None,
 ) -> EmbedOptState:
     """``diffusebot embed-opt``: the prior, the task evaluator and Algorithm 1, with the run folder's
-    resolved config and learning curve written beside ``out`` (``arch`` None: the recipe's ``sim.arch``)."""
+    resolved config and learning curve written beside ``out`` (``arch`` None: the recipe's ``sim.arch``).
+    An existing checkpoint at ``out`` is continued (``resume``) or replaced (``force``), never
+    overwritten silently; nothing is written before the arguments are checked."""
     import yaml
 
     from diffusebot_cli.design.objective import evaluator_factory
     from diffusebot_cli.prior.text import embed_prompts
     from diffusebot_cli.sim.mpm import check_arch
 
+    if mode not in MODES:
+        raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
     if mode == "text" and not prompt.strip():
         raise DiffusebotError("--mode text needs a non-empty --prompt")
     arch = check_arch(arch or recipe.sim.arch)
+    if resume and force:
+        raise DiffusebotError("give --resume (continue the run) or --force (start it over), not both")
     if resume and not Path(out).exists():
         raise DiffusebotError(f"{out}: no checkpoint to resume")
+    if Path(out).exists() and not (resume or force):
+        raise DiffusebotError(f"{out}: holds an embed-opt run already; pass --resume to continue it or --force "
+                              f"to start it over")
     model, _ = load_prior(recipe.prior.weights or None)
     prompt_embedding = embed_prompts([prompt.strip()])[0] if prompt.strip() else None
     out = Path(out)

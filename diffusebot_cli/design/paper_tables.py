@@ -78,7 +78,8 @@ class TableRun:
             elif load_state(out, recipe, mode=mode)[0].epochs_done >= recipe.embed_opt.epochs:
                 return out
         embed_opt_for_task(
-            recipe, out, mode=mode, seed=self.seed, resume=resume, workers=self.workers, ray_address=self.ray_address
+            recipe, out, mode=mode, seed=self.seed, resume=resume, force=not resume, workers=self.workers,
+            ray_address=self.ray_address,
         )
         return out
 
