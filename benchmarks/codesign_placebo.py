@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from diffusebot_cli.design.codesign import GRADIENTS, codesign_for_task
 from diffusebot_cli.design.stats import describe, paired
@@ -34,6 +35,9 @@ def main() -> None:
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
+    # this process samples batch-of-one while workers simulate: a second torch thread only spins
+    # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
+    torch.set_num_threads(1)
 
     recipe = load_recipe(args.task, args.profile, args.sets)
     cond = np.load(task_embedding_path(args.task))

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.embed_opt import embed_opt_for_task
@@ -35,6 +36,9 @@ def main() -> None:
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
+    # this process samples batch-of-one while workers simulate: a second torch thread only spins
+    # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
+    torch.set_num_threads(1)
 
     result = {"profile": args.profile, "sets": args.sets, "n": args.n, "tasks": {}}
     dim = load_prior(None)[0].config.cond_dim

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from diffusebot_cli.design.paper_tables import MANUAL_TEXT, TableRun
 from diffusebot_cli.design.stats import describe, paired
@@ -47,6 +48,9 @@ def main() -> None:
     parser.add_argument("--profile", default="quick")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
+    # this process samples batch-of-one while workers simulate: a second torch thread only spins
+    # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
+    torch.set_num_threads(1)
 
     conditions = {"null": None, "shipped embedding": np.load(task_embedding_path(args.task))}
     conditions.update(zip(PROMPTS, embed_prompts(list(PROMPTS))))
