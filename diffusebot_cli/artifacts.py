@@ -25,6 +25,7 @@ import yaml
 
 from diffusebot_cli import __version__
 from diffusebot_cli.errors import ArtifactError
+from diffusebot_cli.outputs import guard_replace, replaced
 
 SCHEMA_VERSION = 1
 
@@ -149,7 +150,9 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp_path, 0o666 & ~umask)
+        guard_replace(path)
         os.replace(tmp_path, path)
+        replaced(path)
     finally:
         if tmp_path.exists():
             tmp_path.unlink()

@@ -502,12 +502,30 @@ def export_command(
         console.status(f"wrote {path}: {what}")
 
 
+def _usage_line(exc) -> str:
+    """A click usage error as one line: the command it concerns and what was wrong."""
+    where = exc.ctx.command_path if exc.ctx is not None else "diffusebot"
+    hint = " (see --help)" if exc.ctx is not None else ""
+    return f"{where}: {' '.join(exc.format_message().split())}{hint}"
+
+
 def main() -> None:
-    """Console-script entry point: one-line errors with exit code 2 unless ``--debug``."""
+    """Console-script entry point: one-line errors with exit code 2 unless ``--debug`` (usage
+    errors included: click's boxed panel is kept for ``--help`` only); Ctrl-C exits 130 saying so."""
+    # typer vendors click and exports BadParameter, not its base UsageError (unknown command or
+    # option, missing argument)
+    usage_error = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
     try:
-        app()
+        code = app(standalone_mode=False)
+    except usage_error as exc:
+        console.error(_usage_line(exc))
+        sys.exit(2)
+    except (KeyboardInterrupt, typer.Abort):
+        console.error("interrupted: the outputs reported as written are complete; nothing else was written")
+        sys.exit(130)
     except DiffusebotError as exc:
         if OPTIONS["debug"]:
             raise
         console.error(str(exc))
         sys.exit(2)
+    sys.exit(code if isinstance(code, int) else 0)

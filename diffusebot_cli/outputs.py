@@ -15,6 +15,35 @@ from pathlib import Path
 
 from diffusebot_cli.errors import DiffusebotError
 
+# Each checked output file and the state it had when checked (None: absent); ``atomic_path``
+# refuses to replace one that another process wrote meanwhile (``guard_replace``).
+_EXPECTED: dict[Path, tuple[int, int, int] | None] = {}
+
+
+def _stamp(path: Path) -> tuple[int, int, int] | None:
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_ino, st.st_mtime_ns, st.st_size
+
+
+def guard_replace(path: Path) -> None:
+    """Before replacing ``path``: fail if it is a checked output that changed since this process
+    checked or last wrote it (two commands writing one ``-o``: the second to finish fails, saying
+    so, instead of silently replacing the first one's result)."""
+    key = Path(path).resolve()
+    if key in _EXPECTED and _stamp(key) != _EXPECTED[key]:
+        raise DiffusebotError(f"{path}: another process wrote it while this command ran; not replacing its "
+                              f"result (run one command per output)")
+
+
+def replaced(path: Path) -> None:
+    """Record ``path``'s state after this process replaced it."""
+    key = Path(path).resolve()
+    if key in _EXPECTED:
+        _EXPECTED[key] = _stamp(key)
+
 
 def _same_file(a: Path, b: Path) -> bool:
     try:
@@ -106,4 +135,5 @@ def check_output(
                 what = f"a {found} artifact" if found else "not a diffusebot artifact"
                 raise DiffusebotError(f"{flag} {path}: exists and is {what}; refusing to overwrite it with a "
                                       f"{kinds[0]} artifact (move it or choose another path)")
+    _EXPECTED[path.resolve()] = _stamp(path)
     return path

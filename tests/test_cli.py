@@ -82,3 +82,15 @@ def test_recipe_command_and_bad_override(run_cli):
     assert proc.returncode == 0 and "mcmc_steps: 5" in proc.stdout and "frequency_hz: 30.0" in proc.stdout
     assert_one_line_error(run_cli("recipe", "crawling", "--set", "codesign.bogus=1"), "codesign.bogus")
     assert_one_line_error(run_cli("recipe", "flying"), "unknown task 'flying'")
+
+
+def test_usage_errors_are_one_line_with_exit_2_and_help_stays_rich(run_cli, tmp_path):
+    for args, fragment in (
+        (("--seed", "abc", "info"), "Invalid value for '--seed'"),
+        (("frobnicate",), "No such command 'frobnicate'"),
+        (("robotize",), "Missing option '--task'"),
+        (("simulate", "r.h5", "--bogus", "1"), "No such option: --bogus"),
+    ):
+        assert_one_line_error(run_cli(*args, cwd=tmp_path), fragment)
+    proc = run_cli("--help", cwd=tmp_path)
+    assert proc.returncode == 0 and "Usage:" in proc.stdout and "robotize" in proc.stdout

@@ -72,3 +72,16 @@ def test_cli_refuses_before_any_work_and_touches_nothing(run_cli, tmp_path):
     for args, fragment in cases:
         assert_one_line_error(run_cli(*args, cwd=tmp_path, timeout=120), fragment)
     assert _snapshot(tmp_path) == before
+
+
+def test_a_second_writer_fails_instead_of_replacing_the_first_ones_result(tmp_path):
+    out = tmp_path / "robot.h5"
+    check_output(out, "-o", kind="robot")
+    write_artifact(out, "robot", example_data("robot"))  # this command's own write
+    write_artifact(out, "robot", example_data("robot"))  # and its next one (a checkpoint each epoch)
+    theirs = tmp_path / "theirs.h5"
+    write_artifact(theirs, "robot", example_data("robot"))
+    theirs.replace(out)  # another process finished first
+    with pytest.raises(DiffusebotError, match="another process wrote it while this command ran"):
+        write_artifact(out, "robot", example_data("robot"))
+    assert not list(tmp_path.glob(".robot.h5.*"))  # no temporary file left behind

@@ -186,20 +186,23 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
     """Write frames as ``.mp4`` (H.264 through imageio-ffmpeg) or ``.gif`` (Pillow)."""
     path = Path(path)
     suffix = path.suffix.lower()
-    tmp = path.with_name(path.name + ".part" + suffix)
-    if suffix == ".gif":
-        images = [Image.fromarray(f).quantize(colors=128) for f in frames]
-        images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-    elif suffix == ".mp4":
-        import imageio.v2 as imageio
-
-        with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7,
-                                pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error") as writer:
-            for f in frames:
-                writer.append_data(f)
-    else:
+    if suffix not in (".gif", ".mp4"):
         raise DiffusebotError(f"--video {path}: expected a .mp4 or .gif file name")
-    tmp.replace(path)
+    tmp = path.with_name(path.name + ".part" + suffix)
+    try:
+        if suffix == ".gif":
+            images = [Image.fromarray(f).quantize(colors=128) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+        else:
+            import imageio.v2 as imageio
+
+            with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7,
+                                    pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error") as writer:
+                for f in frames:
+                    writer.append_data(f)
+        tmp.replace(path)
+    finally:  # interrupted or failed: no half-written video left behind
+        tmp.unlink(missing_ok=True)
     return path
 
 
