@@ -60,6 +60,14 @@ def load_mesh(path: str) -> trimesh.Trimesh:
         raise DiffusebotError(f"{path}: the file holds no triangle mesh")
     if not mesh.is_watertight:
         raise DiffusebotError(f"{path}: the mesh is not watertight, so it has no well-defined interior")
+    parts = mesh.split(only_watertight=False)
+    if len(parts) > 1:
+        # Separate closed shells in one file (two boxes modelled overlapping): ray parity would leave
+        # their overlap hollow, so the solid is their union.
+        try:
+            mesh = trimesh.boolean.union(list(parts), engine="manifold")
+        except Exception as exc:  # manifold3d refuses shells that are not manifold
+            raise DiffusebotError(f"{path}: its {len(parts)} shells cannot be united into one solid ({exc})") from exc
     return mesh
 
 

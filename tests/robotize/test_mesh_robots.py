@@ -156,3 +156,17 @@ def test_kmeans_labels_do_not_flip_on_a_body_with_two_equally_good_splits():
         keep = rng.random(len(pts)) > 0.01  # and a few particles gone, as a re-meshed sample loses them
         b, _ = assign_actuators(moved[keep], 4, "xz", [0, 1, 0])
         assert np.mean(a[keep] == b) > 0.98, trial
+
+
+def test_overlapping_shells_in_one_file_are_filled_as_their_union(tmp_path):
+    from diffusebot_cli.robotize.primitives import load_mesh
+
+    a = trimesh.creation.box([0.04, 0.02, 0.02])
+    b = trimesh.creation.box([0.02, 0.04, 0.02])  # crosses a: the centre 0.02 x 0.02 x 0.02 is in both
+    both = trimesh.util.concatenate([a, b])
+    both.export(tmp_path / "cross.stl")
+    mesh = load_mesh(str(tmp_path / "cross.stl"))
+    spacing = 0.002
+    volume = len(solidify(mesh, spacing)) * spacing**3
+    union = 2 * 0.04 * 0.02 * 0.02 - 0.02**3
+    assert abs(volume / union - 1) < 0.05  # ray parity on the raw file leaves the overlap hollow
