@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 from collections.abc import Iterator, Mapping, Sequence
@@ -51,22 +52,24 @@ class DatasetSpec:
     shape: Shape
     required: bool
     doc: str
+    bounds: tuple[float, float] | None = None  # values must lie in (low, high]
 
 
-def _req(dtype: str, shape: Shape, doc: str) -> DatasetSpec:
-    return DatasetSpec(dtype, shape, True, doc)
+def _req(dtype: str, shape: Shape, doc: str, bounds: tuple[float, float] | None = None) -> DatasetSpec:
+    return DatasetSpec(dtype, shape, True, doc, bounds)
 
 
-def _opt(dtype: str, shape: Shape, doc: str) -> DatasetSpec:
-    return DatasetSpec(dtype, shape, False, doc)
+def _opt(dtype: str, shape: Shape, doc: str, bounds: tuple[float, float] | None = None) -> DatasetSpec:
+    return DatasetSpec(dtype, shape, False, doc, bounds)
 
 
 _ROBOT: dict[str, DatasetSpec] = {
     "positions": _req("float32", ("N", 3), "solid particle positions in the task's local workspace frame"),
     "actuator": _req("int32", ("N",), "actuator group of each particle, -1 for passive material"),
     "fibre": _req("float32", ("N", 3), "unit muscle fibre direction of each particle"),
-    "stiffness": _req("float32", ("N",), "Young's modulus of each particle"),
-    "fill": _opt("float32", ("N",), "share of its lattice cell each particle fills, (0, 1] (1 when absent)"),
+    "stiffness": _req("float32", ("N",), "Young's modulus of each particle, > 0", bounds=(0.0, math.inf)),
+    "fill": _opt("float32", ("N",), "share of its lattice cell each particle fills, (0, 1] (1 when absent)",
+                 bounds=(0.0, 1.0)),
     "mesh/vertices": _opt("float32", ("V", 3), "reconstructed surface mesh vertices (workspace frame)"),
     "mesh/faces": _opt("int32", ("F", 3), "reconstructed surface mesh triangles"),
     "source_points": _opt("float32", ("P", 3), "the surface point cloud (x0_hat) the robot was made from"),
@@ -202,6 +205,10 @@ def validate(kind: str, data: Mapping[str, np.ndarray], where: str) -> None:
                     f"{want if isinstance(want, int) else f'{want}={sizes[want]}'}"
                 )
         _check_values(name, where, arr)
+        if spec.bounds is not None and not (arr.min() > spec.bounds[0] and arr.max() <= spec.bounds[1]):
+            low, high = spec.bounds
+            raise ArtifactError(f"{where}: dataset '{name}' must lie in ({low:g}, {high:g}], holds "
+                                f"{float(arr.min()):g} to {float(arr.max()):g}")
 
 
 def _shape_text(shape: Shape) -> str:
@@ -319,11 +326,15 @@ def read_artifact(path: str | os.PathLike, kind: str | tuple[str, ...] | None = 
         raise ArtifactError(f"{where}: cannot be read ({exc})") from None
     validate(found, data, where)
     try:
-        config = yaml.safe_load(attrs.pop("config")) or {}
-        parents = json.loads(attrs.pop("parents"))
-    except (yaml.YAMLError, json.JSONDecodeError) as exc:
+        config = yaml.safe_load(str(attrs.pop("config"))) or {}
+        parents = json.loads(str(attrs.pop("parents")))
+        seed = int(attrs.pop("seed"))
+    except (yaml.YAMLError, json.JSONDecodeError, TypeError, ValueError) as exc:
         raise ArtifactError(f"{where}: malformed root attribute ({exc.__class__.__name__})") from None
-    seed = int(attrs.pop("seed"))
+    if not isinstance(config, dict):
+        raise ArtifactError(f"{where}: root attribute 'config' must hold a mapping, got {type(config).__name__}")
+    if not (isinstance(parents, list) and all(isinstance(p, dict) for p in parents)):
+        raise ArtifactError(f"{where}: root attribute 'parents' must hold a list of {{path, sha256}} records")
     attrs.pop("kind")
     return Artifact(
         kind=found,
@@ -412,20 +423,25 @@ def read_ply(path: str | os.PathLike) -> dict[str, np.ndarray]:
         parts = line.split()
         if not parts:
             continue
-        if parts[0] == "format":
-            fmt = parts[1]
-        elif parts[0] == "element":
-            in_vertex = parts[1] == "vertex"
-            if in_vertex:
-                count = int(parts[2])
-            elif not props:
-                before += 1
-        elif parts[0] == "property" and in_vertex:
-            if parts[1] == "list":
-                raise ArtifactError(f"{where}: list properties on vertices are not supported")
-            if parts[1] not in _PLY_TYPES:
-                raise ArtifactError(f"{where}: unknown PLY property type '{parts[1]}'")
-            props.append((parts[2], _PLY_TYPES[parts[1]]))
+        try:
+            if parts[0] == "format":
+                fmt = parts[1]
+            elif parts[0] == "element":
+                in_vertex = parts[1] == "vertex"
+                if in_vertex:
+                    count = int(parts[2])
+                    if count < 0:
+                        raise ValueError("negative count")
+                elif not props:
+                    before += 1
+            elif parts[0] == "property" and in_vertex:
+                if parts[1] == "list":
+                    raise ArtifactError(f"{where}: list properties on vertices are not supported")
+                if parts[1] not in _PLY_TYPES:
+                    raise ArtifactError(f"{where}: unknown PLY property type '{parts[1]}'")
+                props.append((parts[2], _PLY_TYPES[parts[1]]))
+        except (IndexError, ValueError):
+            raise ArtifactError(f"{where}: malformed PLY header line '{line.strip()}'") from None
     if before:
         raise ArtifactError(f"{where}: the vertex element must come first")
     names = [p[0] for p in props]

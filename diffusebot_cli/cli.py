@@ -45,6 +45,8 @@ def main_options(
     ] = False,
 ) -> None:
     """Breed soft robots with a physics-augmented diffusion model."""
+    if not 0 <= seed < 2**63:
+        raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
     OPTIONS["seed"], OPTIONS["debug"] = seed, debug
     console.set_quiet(quiet)
 
@@ -214,6 +216,8 @@ def generate_command(
     check_output(ply, "--ply", folder=True, inputs=[embedding, weights])
     check_output(png, "--png", suffixes=(".png",), inputs=[embedding, weights])
     seed = OPTIONS["seed"] if seed is None else seed
+    if not 0 <= seed < 2**63:
+        raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
     with console.progress("sampling", total=steps) as bar:
         result = generate_samples(
             prompt,

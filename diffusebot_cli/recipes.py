@@ -357,6 +357,9 @@ def _apply_override(tree: dict[str, Any], override: str) -> None:
         node = node.setdefault(key, {})
         if not isinstance(node, dict):
             raise RecipeError(f"override '{override}': '{key}' is not a section")
+    if isinstance(node.get(keys[-1]), dict) or (len(keys) == 1 and keys[0] in ("setup", *SECTIONS)):
+        raise RecipeError(f"override '{override}': '{path.strip()}' is a section; set one of its fields, "
+                          f"e.g. {keys[0]}.<field>=value")
     node[keys[-1]] = value
 
 
@@ -366,8 +369,12 @@ def recipe_path(task_or_path: str | Path) -> Path:
     if candidate.suffix in (".yaml", ".yml"):
         if not candidate.exists():
             raise RecipeError(f"{candidate}: no such recipe file")
+        if not candidate.is_file():
+            raise RecipeError(f"{candidate}: is a folder, not a recipe file")
         return candidate
     name = str(task_or_path).replace("-", "_")
+    if name not in TASKS and (candidate.exists() or candidate.suffix):
+        raise RecipeError(f"{candidate}: a recipe file must end in .yaml or .yml")
     if name not in TASKS:
         raise RecipeError(f"unknown task '{task_or_path}' (expected one of {', '.join(TASKS)})")
     return RECIPE_DIR / f"{name}.yaml"
@@ -384,29 +391,44 @@ def load_recipe(task_or_path: str | Path, profile: str = "quick", overrides: lis
     """
     path = recipe_path(task_or_path)
     try:
-        raw = yaml.safe_load(path.read_text()) or {}
+        raw = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
     except yaml.YAMLError as exc:
         raise RecipeError(f"{path}: not valid YAML ({exc.__class__.__name__})") from None
+    except UnicodeDecodeError:
+        raise RecipeError(f"{path}: not UTF-8 text") from None
+    except OSError as exc:
+        raise RecipeError(f"{path}: cannot read it ({exc.strerror})") from None
     if not isinstance(raw, dict):
         raise RecipeError(f"{path}: a recipe must be a mapping")
     unknown = set(raw) - {"task", "setup", "profiles"}
     if unknown:
         raise RecipeError(f"{path}: unknown recipe key '{sorted(unknown)[0]}'")
     task = raw.get("task")
-    if task not in SETUPS:
+    if not isinstance(task, str) or task not in SETUPS:
         raise RecipeError(f"{path}: 'task' must be one of {', '.join(TASKS)}, got {task!r}")
     profiles = raw.get("profiles") or {}
+    if not isinstance(profiles, dict):
+        raise RecipeError(f"{path}: 'profiles' must be a mapping of profile names to sections")
     if profile not in profiles:
-        raise RecipeError(f"{path}: no profile '{profile}' (has {', '.join(profiles) or 'none'})")
+        raise RecipeError(f"{path}: no profile '{profile}' (has {', '.join(map(str, profiles)) or 'none'})")
+    for what, value in (("setup", raw.get("setup") or {}), (f"profiles.{profile}", profiles[profile] or {})):
+        if not isinstance(value, dict):
+            raise RecipeError(f"{path}: '{what}' must be a mapping, got {type(value).__name__}")
     tree: dict[str, Any] = {"setup": raw.get("setup") or {}}
     tree = _merge(tree, profiles[profile] or {})
     for override in overrides:
         _apply_override(tree, override)
     unknown = set(tree) - {"setup", *SECTIONS}
     if unknown:
-        raise RecipeError(f"unknown recipe key '{sorted(unknown)[0]}'")
-    sections = {name: _build(cls, tree.get(name) or {}, name) for name, cls in SECTIONS.items()}
-    recipe = Recipe(task=task, profile=profile, setup=_build(SETUPS[task], tree["setup"], "setup"), **sections)
+        raise RecipeError(f"{path}: unknown recipe key '{sorted(unknown)[0]}'")
+    for name in ("setup", *SECTIONS):
+        if not isinstance(tree.get(name) or {}, dict):
+            raise RecipeError(f"{path}: '{name}' must be a section (a mapping), got {tree[name]!r}")
+    try:
+        sections = {name: _build(cls, tree.get(name) or {}, name) for name, cls in SECTIONS.items()}
+        recipe = Recipe(task=task, profile=profile, setup=_build(SETUPS[task], tree["setup"], "setup"), **sections)
+    except RecipeError as exc:  # name the file the bad key or value came from (or the --set over it)
+        raise RecipeError(f"{path}: {exc}") from None
     check_recipe(recipe)
     return recipe
 
@@ -418,6 +440,15 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.sim.substeps > 0, "sim.substeps must be positive"),
         (recipe.sim.dt > 0, "sim.dt must be positive"),
         (recipe.sim.dx > 0, "sim.dx must be positive"),
+        (recipe.sim.particles_per_cell >= 1, "sim.particles_per_cell must be at least 1"),
+        (recipe.sim.youngs_modulus > 0, "sim.youngs_modulus must be positive"),
+        (0 <= recipe.sim.poisson_ratio < 0.5, "sim.poisson_ratio must lie in [0, 0.5)"),
+        (recipe.sim.density > 0, "sim.density must be positive"),
+        (recipe.setup.actuator_groups >= 0, "setup.actuator_groups must not be negative"),
+        (
+            len(recipe.setup.fibre_direction) == 3 and any(v != 0 for v in recipe.setup.fibre_direction),
+            "setup.fibre_direction must be a non-zero vector of 3 entries",
+        ),
         (recipe.sim.dtype in ("float32", "float64"), "sim.dtype must be float32 or float64"),
         (recipe.sim.arch in ("auto", "cpu", "cuda"), "sim.arch must be auto, cpu or cuda"),
         (recipe.prior.sampler in ("ddpm", "ddim"), "prior.sampler must be ddpm or ddim"),

@@ -25,6 +25,9 @@ def example_data(kind: str, required_only: bool = False) -> dict[str, np.ndarray
         shape = tuple(SIZES[s] if isinstance(s, str) else s for s in spec.shape)
         if spec.dtype == "int32":
             out[name] = rng.integers(-1, 4, size=shape).astype(np.int32)
+        elif spec.bounds is not None:  # inside (low, high]
+            low = spec.bounds[0]
+            out[name] = (low + min(spec.bounds[1] - low, 1.0) * rng.uniform(0.05, 1.0, size=shape)).astype(spec.dtype)
         else:
             out[name] = rng.standard_normal(shape).astype(spec.dtype)
     return out

@@ -81,6 +81,21 @@ class Cell:
     wall_s: float | None = None
 
 
+def _read_cell(path: Path) -> dict | None:
+    """A cached cell, or None when there is none or it is unreadable (then it is recomputed)."""
+    if not path.exists():
+        return None
+    try:
+        saved = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        console.status(f"{path}: not a readable cell; recomputing it")
+        return None
+    if not isinstance(saved, dict) or not isinstance(saved.get("scores"), list):
+        console.status(f"{path}: not a cell record; recomputing it")
+        return None
+    return saved
+
+
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
     """Every cell of ``spec``: from the cache where its key matches, else computed, timed and cached."""
     cells: dict[tuple[str, str], Cell] = {}
@@ -89,7 +104,7 @@ def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
         for row, task in todo:
             path = _cell_path(folder, spec.name, row.label, task)
             parts = row.key(task)
-            saved = json.loads(path.read_text()) if path.exists() else None
+            saved = _read_cell(path)
             stale = key_mismatch(saved, parts) if saved is not None else None
             if saved is not None and stale is None:
                 cells[(row.label, task)] = Cell(saved["scores"], saved.get("wall_s"))

@@ -54,7 +54,15 @@ def task_embedding_path(task: str) -> Path:
     return EMBEDDINGS_DIR / f"{task.replace('-', '_')}.npy"
 
 
+MAX_SAMPLES = 10_000
+POINTS_RANGE = (32, 65_536)
+
+
 def _text(prompt: str, what: str, encoder_name: str) -> np.ndarray:
+    try:
+        prompt.encode("utf-8")
+    except UnicodeEncodeError:
+        raise DiffusebotError(f"{what} is not valid UTF-8 text") from None
     if not prompt.strip():
         raise DiffusebotError(f"{what} is empty: give some text, e.g. \"a four-legged animal\"")
     if encoder_name != "all-MiniLM-L6-v2":
@@ -88,8 +96,12 @@ def generate_samples(
     if len(given) != 1:
         raise DiffusebotError("give exactly one of --prompt, --embedding or --task"
                               + (f" (got {', '.join(given)})" if given else ""))
-    if n < 1:
-        raise DiffusebotError(f"--n must be at least 1, got {n}")
+    if not 1 <= n <= MAX_SAMPLES:
+        raise DiffusebotError(f"--n must be in 1..{MAX_SAMPLES}, got {n}")
+    if n_points is not None and not POINTS_RANGE[0] <= n_points <= POINTS_RANGE[1]:
+        raise DiffusebotError(f"--points must be in {POINTS_RANGE[0]}..{POINTS_RANGE[1]}, got {n_points}")
+    if not (np.isfinite(guidance) and np.isfinite(feedback_scale)):
+        raise DiffusebotError(f"--guidance and --feedback-scale must be finite numbers, got {guidance} and {feedback_scale}")
     if not 1 <= steps <= 1024:
         raise DiffusebotError(f"--steps must be in 1..1024, got {steps}")
     if precision not in ("fp32", "bf16"):

@@ -54,6 +54,8 @@ def load_mesh(path: str) -> trimesh.Trimesh:
     """Read a watertight STL/OBJ/PLY mesh; raise :class:`DiffusebotError` naming the file otherwise."""
     try:
         mesh = trimesh.load(path, force="mesh")
+    except ImportError:  # trimesh guessing the text encoding of bytes that are no mesh at all
+        raise DiffusebotError(f"{path}: not a readable STL, OBJ or PLY mesh") from None
     except Exception as exc:  # trimesh raises many kinds for unreadable files
         raise DiffusebotError(f"{path}: cannot read a mesh ({exc.__class__.__name__}: {exc})") from exc
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:

@@ -57,6 +57,10 @@ def evaluate(
         return SimResult(ep, traj, task.metric(traj, ep), float(task.loss(traj, ep)))
 
 
+# how many times the task's workspace a robot file may span
+OVERSIZE = 4.0
+
+
 def load_robot(path: str | Path, recipe: Recipe) -> tuple[RobotSpec, Controller | None]:
     """Read a robot (or design) artifact, checked against the recipe's particle lattice, and the
     controller a design stores (None for a robot)."""
@@ -69,7 +73,14 @@ def load_robot(path: str | Path, recipe: Recipe) -> tuple[RobotSpec, Controller 
                 f"{path}: robot was built at particle spacing {built:g} but the recipe simulates at "
                 f"{spacing_of(recipe):g}; robotize it again with the same --profile"
             )
-    return RobotSpec.from_data(art.data), controller_from_artifact(art)
+    robot = RobotSpec.from_data(art.data)
+    extent = float(np.ptp(robot.positions, axis=0).max())
+    # a robot made for this task fits its workspace; far larger ones (hand-edited or rescaled
+    # files) would ask for a grid of billions of cells
+    if extent > OVERSIZE * max(recipe.setup.workspace):
+        raise DiffusebotError(f"{path}: the robot spans {extent:g}, far beyond the {recipe.task} workspace "
+                              f"{list(recipe.setup.workspace)}; robotize it for this task")
+    return robot, controller_from_artifact(art)
 
 
 def simulate_file(
