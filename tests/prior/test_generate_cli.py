@@ -56,7 +56,7 @@ def test_bad_input_messages(tmp_path):
         (dict(embedding=tmp_path / "none.h5"), "none.h5: no such embedding file"),
         (dict(task="swimming"), "embed-opt --task swimming"),
         (dict(prompt="a ball", steps=0), "--steps must be in 1..1024"),
-        (dict(prompt="a ball", n=0), "--n must be at least 1"),
+        (dict(prompt="a ball", n=0), "--n must be in 1..10000"),
         (dict(prompt="a ball", feedback=""), "--feedback is empty"),
         (dict(prompt="a ball", weights=tmp_path / "junk.h5"), "junk.h5"),
     ]
