@@ -71,6 +71,15 @@ def _fixtures(folder: Path) -> None:
     (folder / "latin1.yaml").write_bytes(b"task: crawling\n# \xff\xfe\n")
     (folder / "recipes_dir.yaml").mkdir()
     (folder / "afile").write_text("x")
+    from diffusebot_cli.recipes import load_recipe
+    from diffusebot_cli.robotize.primitives import primitive_mesh
+    from diffusebot_cli.robotize.robot import robot_from_mesh, write_robot
+
+    crawling = load_recipe("crawling")
+    write_robot(folder / "crawler.h5", robot_from_mesh(primitive_mesh("box", [1.0, 0.5, 1.0]), crawling), crawling)
+    shutil.copy(folder / "crawler.h5", folder / "act99.h5")
+    with h5py.File(folder / "act99.h5", "a") as f:
+        f["actuator"][0] = 99
 
 
 CASES: list[tuple[tuple[str, ...], str]] = [
@@ -144,6 +153,8 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("simulate", "r.h5", "--task", "crawling", "--video", "v.avi"), "--video"),
     (("simulate", "r.h5", "--task", "crawling", "--frames", "0"), "--frames"),
     (("simulate", "r.h5", "--task", "crawling", "-o", "r.h5"), "is this command's input"),
+    (("simulate", "crawler.h5", "--task", "gripping", "-o", "x.h5"), "robotize it with --task gripping"),
+    (("simulate", "act99.h5", "-o", "x.h5"), "act99.h5: actuator ids"),
     # embed-opt
     (("embed-opt", "--task", "crawling", "-o", "eo.h5", "--mode", "banana"), "--mode"),
     (("embed-opt", "--task", "crawling", "-o", "e/embedding.h5"), "--resume"),

@@ -17,7 +17,7 @@ from diffusebot_cli.artifacts import read_artifact, write_artifact
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
-from diffusebot_cli.sim.mpm import Trajectory
+from diffusebot_cli.sim.mpm import MAX_GROUPS, Trajectory
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
 
@@ -80,6 +80,9 @@ def load_robot(path: str | Path, recipe: Recipe) -> tuple[RobotSpec, Controller 
     if extent > OVERSIZE * max(recipe.setup.workspace):
         raise DiffusebotError(f"{path}: the robot spans {extent:g}, far beyond the {recipe.task} workspace "
                               f"{list(recipe.setup.workspace)}; robotize it for this task")
+    if robot.actuator.max() >= MAX_GROUPS or robot.actuator.min() < -1:
+        raise DiffusebotError(f"{path}: actuator ids must lie in -1..{MAX_GROUPS - 1}, found "
+                              f"{int(robot.actuator.min())}..{int(robot.actuator.max())}")
     return robot, controller_from_artifact(art)
 
 
@@ -95,6 +98,11 @@ def simulate_file(
     robot, stored = load_robot(robot_path, recipe)
     # --controller wins; a design's own (co-optimised) controller comes next; else the prescribed one
     controller = load_controller(controller_path) if controller_path else stored
+    groups = int(recipe.setup.actuator_groups)
+    if controller is None and groups > 0 and robot.n_act != groups:
+        raise DiffusebotError(f"{robot_path}: the robot has {robot.n_act} actuator groups but the {recipe.task} task's "
+                              f"prescribed controller drives {groups}; robotize it with --task {recipe.task} or "
+                              f"pass --controller")
     if controller is not None and controller.n_act != max(robot.n_act, 1):
         raise DiffusebotError(
             f"{controller_path or robot_path}: controller drives {controller.n_act} actuators, the robot has {robot.n_act}"
