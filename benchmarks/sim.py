@@ -11,7 +11,7 @@ table for docs/BENCHMARKS.md.
 Task rows: the quadruped primitive robotized for each task, the prescribed controller, the full
 horizon (recipe frames x substeps). "fwd" is a rollout without gradients; "fwd+bwd" records the
 autograd graph and backpropagates the task loss to the robot's particle positions and the
-controller parameters. Peer rows: the scene of /work/shared/peers/genesis_mpm.py (an elastic
+controller parameters. Peer rows: the scene of ../shared/peers/genesis_mpm.py (an elastic
 cube on a ground plane in a 0.4 x 0.2 x 0.2 box, grid density 64, substep 5e-4/17, 100 x 17
 substeps, loss = x of the centre of mass, gradient to the initial velocity) built identically in
 our solver on the task-sized grid and on a dense unit-cube grid.
@@ -31,7 +31,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PEER = Path("/work/shared/peers/genesis_mpm.py")
+# the shared folder beside the repository (``../shared/peers/``), wherever the checkout lives
+PEER = Path(__file__).resolve().parent.parent.parent / "shared" / "peers" / "genesis_mpm.py"
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
 
 
