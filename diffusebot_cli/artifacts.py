@@ -14,7 +14,7 @@ import json
 import math
 import os
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -159,6 +159,36 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     finally:
         if tmp_path.exists():
             tmp_path.unlink()
+
+
+@contextmanager
+def all_or_none() -> Iterator[Callable[[str | os.PathLike], Path]]:
+    """A command's outputs written together: ``stage(path)`` gives a temporary path beside ``path``
+    (same suffix) to write instead; when the block succeeds every staged file is renamed into
+    place, and when it fails or is interrupted none is and the temporaries are removed."""
+    staged: list[tuple[Path, Path]] = []
+
+    def stage(path: str | os.PathLike) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=f".tmp{path.suffix}", dir=path.parent)
+        os.close(fd)
+        staged.append((Path(tmp), path))
+        return Path(tmp)
+
+    try:
+        yield stage
+        for _, path in staged:
+            guard_replace(path)
+        umask = os.umask(0)
+        os.umask(umask)
+        for tmp, path in staged:
+            os.chmod(tmp, 0o666 & ~umask)
+            os.replace(tmp, path)
+            replaced(path)
+    finally:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
 
 
 def _check_values(name: str, where: str, arr: np.ndarray) -> None:

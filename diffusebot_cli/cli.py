@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 
 from diffusebot_cli import __version__, console
+from diffusebot_cli.artifacts import all_or_none
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.outputs import check_output
 
@@ -166,21 +167,23 @@ def simulate_command(
     with console.progress(f"simulating {loaded.task}", total=n) as bar:
         res = simulate_file(robot, loaded, controller, frames=frames, arch=arch, on_frame=lambda f: bar.advance())
     parents = [robot] + ([controller] if controller else [])
-    write_rollout(output, res, loaded, parents=parents, seed=OPTIONS["seed"])
+    with all_or_none() as stage:  # the rollout, video and picture together, or none of them
+        write_rollout(stage(output), res, loaded, parents=parents, seed=OPTIONS["seed"])
+        if video is not None or png is not None:
+            from diffusebot_cli.sim.render import write_png, write_video
+
+            renderer = renderer_for(res)
+            if video is not None:
+                write_video(stage(video), renderer.frames())
+            if png is not None:
+                write_png(stage(png), renderer.frame(len(renderer.positions) - 1))
     if res.failed:
         console.error(f"{robot}: failed rollout ({res.trajectory.failure}); wrote {output} with failed=true")
     else:
         console.status(f"wrote {output}: {loaded.task} metric {res.metric:.4f} (loss {res.loss:.4f})")
-    if video is not None or png is not None:
-        from diffusebot_cli.sim.render import write_png, write_video
-
-        renderer = renderer_for(res)
-        if video is not None:
-            write_video(video, renderer.frames())
-            console.status(f"wrote {video}")
-        if png is not None:
-            write_png(png, renderer.frame(len(renderer.positions) - 1))
-            console.status(f"wrote {png}")
+    for extra in (video, png):
+        if extra is not None:
+            console.status(f"wrote {extra}")
     typer.echo(f"{res.metric:.6f}" if not res.failed else "nan")
 
 
@@ -248,6 +251,7 @@ def train_prior_command(
     sets: SetOpt = None,
     output: Annotated[Path, typer.Option("--output", "-o", help="run folder")] = Path("runs/prior"),
     resume: Annotated[bool, typer.Option("--resume", help="continue from the run folder's checkpoint")] = False,
+    force: Annotated[bool, typer.Option("--force", help="start over, replacing the run in the folder")] = False,
     ship: Annotated[bool, typer.Option("--ship", help="install the EMA weights as the package's prior")] = False,
 ) -> None:
     """Train the point-cloud prior on the procedural shape corpus (checkpoints, EMA, sample sheets)."""
@@ -255,6 +259,7 @@ def train_prior_command(
     from diffusebot_cli.prior.weights import ship as ship_weights
 
     cfg = load_train_config(recipe, profile, sets or ())
+    check_output(output, "-o", folder=True)
     with console.progress("training prior", total=cfg.max_steps) as bar:
         done = [0]
 
@@ -263,7 +268,7 @@ def train_prior_command(
             done[0] = step
             bar.update(description=f"training prior  loss {loss:.4f}  {it_s:.2f} it/s")
 
-        path = train_prior(cfg, output, resume=resume, progress=report, log=console.status)
+        path = train_prior(cfg, output, resume=resume, force=force, progress=report, log=console.status)
     console.status(f"wrote {path}")
     if ship:
         console.status(f"installed {ship_weights(path)}")
@@ -361,28 +366,31 @@ def codesign_command(
     check_output(evolution_png, "--evolution-png", suffixes=(".png",), inputs=[condition_file])
     loaded = load_task_recipe(task, recipe, profile, overrides)
     cond, extra, parents = codesign_conditions(loaded, embedding, feedback, feedback_scale)
-    best, outcomes = codesign_for_task(
-        loaded,
-        output,
-        cond=cond,
-        extra=extra,
-        n=n,
-        seed=OPTIONS["seed"],
-        post_hoc=post_hoc,
-        workers=workers,
-        ray_address=_fan_out(ray_address, ray, workers),
-        parents=parents,
-    )
+    with all_or_none() as stage:  # the design, its strip and its video together, or none of them
+        design = stage(output)
+        best, outcomes = codesign_for_task(
+            loaded,
+            design,
+            cond=cond,
+            extra=extra,
+            n=n,
+            seed=OPTIONS["seed"],
+            post_hoc=post_hoc,
+            workers=workers,
+            ray_address=_fan_out(ray_address, ray, workers),
+            parents=parents,
+        )
+        if evolution_png is not None:
+            save_evolution_strip(best, stage(evolution_png), best.robot.source_points)
+        if video is not None:
+            from diffusebot_cli.sim.render import render_design_video
+
+            render_design_video(design, stage(video))
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
     console.status(f"wrote {output}: best score {best.score:.4f} (seed {best.seed}; samples: {scores})")
-    if evolution_png is not None:
-        save_evolution_strip(best, evolution_png, best.robot.source_points)
-        console.status(f"wrote {evolution_png}")
-    if video is not None:
-        from diffusebot_cli.sim.render import render_design_video
-
-        render_design_video(output, video)
-        console.status(f"wrote {video}")
+    for extra_output in (evolution_png, video):
+        if extra_output is not None:
+            console.status(f"wrote {extra_output}")
 
 
 @app.command("baseline")
@@ -506,6 +514,9 @@ def export_command(
         console.status(f"wrote {path}: {what}")
 
 
+INTERRUPTED = "interrupted: the outputs reported as written are complete; nothing else was written"
+
+
 def _usage_line(exc) -> str:
     """A click usage error as one line: the command it concerns and what was wrong."""
     where = exc.ctx.command_path if exc.ctx is not None else "diffusebot"
@@ -525,11 +536,13 @@ def main() -> None:
         console.error(_usage_line(exc))
         sys.exit(2)
     except (KeyboardInterrupt, typer.Abort):
-        console.error("interrupted: the outputs reported as written are complete; nothing else was written")
+        console.error(INTERRUPTED)
         sys.exit(130)
     except DiffusebotError as exc:
         if OPTIONS["debug"]:
             raise
         console.error(str(exc))
         sys.exit(2)
+    if code == 130:  # typer turns Ctrl-C into Exit(130), which standalone_mode=False returns
+        console.error(INTERRUPTED)
     sys.exit(code if isinstance(code, int) else 0)

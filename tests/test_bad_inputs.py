@@ -130,6 +130,8 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("generate", "--prompt", "a dog", "--sampler", "euler"), "--sampler"),
     (("generate", "--prompt", "a dog", "--precision", "fp8"), "--precision"),
     (("generate", "--prompt", "   "), "--prompt is empty"),
+    (("generate", "--prompt", "a \udcff dog"), "--prompt is not valid UTF-8"),
+    (("embed-opt", "--task", "crawling", "-o", "eo.h5", "--mode", "text", "--prompt", "\udcff"), "not valid UTF-8"),
     (("generate", "--embedding", "missing.npy"), "missing.npy"),
     (("generate", "--embedding", "wrong_shape.npy"), "wrong_shape.npy"),
     (("generate", "--prompt", "a dog", "-o", "."), "is a folder"),
@@ -155,6 +157,7 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("simulate", "r.h5", "--task", "crawling", "-o", "r.h5"), "is this command's input"),
     (("simulate", "crawler.h5", "--task", "gripping", "-o", "x.h5"), "robotize it with --task gripping"),
     (("simulate", "act99.h5", "-o", "x.h5"), "act99.h5: actuator ids"),
+    (("simulate", "r_neg.h5", "--task", "crawling", "-o", "x.h5"), "'stiffness'"),
     # embed-opt
     (("embed-opt", "--task", "crawling", "-o", "eo.h5", "--mode", "banana"), "--mode"),
     (("embed-opt", "--task", "crawling", "-o", "e/embedding.h5"), "--resume"),

@@ -10,8 +10,10 @@ from diffusebot_cli.artifacts import write_artifact
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.outputs import check_output
 
-from .conftest import assert_one_line_error
+from .conftest import REPO, assert_one_line_error
 from .test_artifacts import example_data
+
+REPO_RECIPE = REPO / "recipes" / "prior.yaml"
 
 
 def test_an_artifact_of_the_same_kind_is_replaced_and_anything_else_refused(tmp_path):
@@ -85,3 +87,74 @@ def test_a_second_writer_fails_instead_of_replacing_the_first_ones_result(tmp_pa
     with pytest.raises(DiffusebotError, match="another process wrote it while this command ran"):
         write_artifact(out, "robot", example_data("robot"))
     assert not list(tmp_path.glob(".robot.h5.*"))  # no temporary file left behind
+
+
+def test_outputs_of_one_command_are_written_all_or_none(tmp_path):
+    from diffusebot_cli.artifacts import all_or_none
+
+    with pytest.raises(RuntimeError):
+        with all_or_none() as stage:
+            stage(tmp_path / "a.h5").write_text("a")
+            stage(tmp_path / "sub" / "b.png").write_text("b")
+            raise RuntimeError("the second output failed")
+    assert not (tmp_path / "a.h5").exists() and not (tmp_path / "sub" / "b.png").exists()
+    assert not [p for p in tmp_path.rglob("*") if p.is_file()]  # no temporary left either
+    with all_or_none() as stage:
+        staged = stage(tmp_path / "a.h5")
+        assert staged.suffix == ".h5"  # writers that pick a format by suffix still can
+        staged.write_text("a")
+    assert (tmp_path / "a.h5").read_text() == "a"
+
+
+def test_an_interrupted_video_leaves_no_partial_file(tmp_path):
+    from diffusebot_cli.sim.render import write_video
+
+    def frames():
+        yield np.zeros((32, 32, 3), np.uint8)
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        write_video(tmp_path / "v.gif", frames())
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_folder_that_cannot_be_written_is_refused_before_work(tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setattr(os, "access", lambda path, mode: False)  # as a non-root user in a read-only folder
+    with pytest.raises(DiffusebotError, match="cannot write in"):
+        check_output(tmp_path / "d.h5", "-o", kind="design")
+    with pytest.raises(DiffusebotError, match="cannot write in"):
+        check_output(tmp_path, "--actuators", folder=True)
+
+
+def test_training_refuses_to_overwrite_a_run_without_resume_or_force(tmp_path):
+    from diffusebot_cli.prior.train import load_train_config, train_prior
+
+    (tmp_path / "checkpoint.pt").write_bytes(b"a run's checkpoint")
+    cfg = load_train_config(REPO_RECIPE, "quick", ())
+    with pytest.raises(DiffusebotError, match="pass --resume to continue it or --force"):
+        train_prior(cfg, tmp_path, log=lambda m: None)
+    with pytest.raises(DiffusebotError, match="not both"):
+        train_prior(cfg, tmp_path, resume=True, force=True, log=lambda m: None)
+    assert (tmp_path / "checkpoint.pt").read_bytes() == b"a run's checkpoint"
+
+
+def test_ctrl_c_exits_130_saying_so_and_writes_nothing(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import REPO
+
+    proc = subprocess.Popen([sys.executable, "-m", "diffusebot_cli", "generate", "--prompt", "a ball", "--n", "500",
+                             "-o", "g.h5", "--png", "g.png"], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ, PYTHONPATH=str(REPO)))
+    time.sleep(12)  # well into sampling (imports take a few seconds)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1].startswith("error: interrupted")
+    assert not [p for p in tmp_path.rglob("*") if p.is_file()]

@@ -134,18 +134,25 @@ def _lr_at(cfg: TrainConfig, step: int, elapsed_s: float) -> float:
     return cfg.lr * (cfg.min_lr_frac + (1 - cfg.min_lr_frac) * 0.5 * (1 + math.cos(math.pi * frac)))
 
 
-def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, progress=None, log=print) -> Path:
+def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force: bool = False, progress=None,
+                log=print) -> Path:
     """Train the prior; writes ``out_dir/{checkpoint.pt, ema.safetensors, ema.json, train.log.jsonl,
     sheets/}``.  Returns the EMA weights path.  ``progress(step, total, loss, it_s)`` is called
-    every logged step."""
+    every logged step.  A run folder holding a checkpoint is continued (``resume``) or replaced
+    (``force``), never overwritten silently."""
     from ..shapes import FAMILIES, load_or_build
     from .sampler import sample
     from .sheet import save_sheet
     from .text import embed_prompts
     from .weights import save_weights
 
-    torch.set_num_threads(cfg.threads)
     out_dir = Path(out_dir)
+    if resume and force:
+        raise DiffusebotError("give --resume (continue the run) or --force (start it over), not both")
+    if (out_dir / "checkpoint.pt").exists() and not (resume or force):
+        raise DiffusebotError(f"{out_dir}: holds a training run already; pass --resume to continue it or --force to "
+                              f"start it over")
+    torch.set_num_threads(cfg.threads)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sheets").mkdir(exist_ok=True)
     data = load_or_build(out_dir / "corpus_train.npz", cfg.corpus.per_family, cfg.corpus.points, "train",

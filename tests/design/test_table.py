@@ -249,3 +249,13 @@ def test_ordered_rows_get_paired_differences_in_markdown_and_csv(tmp_path):
                        ("crawling",), orderings=(("DiffuseBot", "particle"),))
     assert "not paired (n = 1)" in write_table(single, tmp_path / "t2")["md"].read_text()
     assert select_rows(table, ("eo",)).orderings == ()
+
+
+def test_a_corrupt_cell_is_recomputed(tmp_path):
+    calls = []
+    write_table(spec(calls), tmp_path)
+    (tmp_path / "cells" / "table_1" / "eo" / "landing.json").write_text("{not json")
+    again = []
+    out = write_table(spec(again), tmp_path)
+    assert again == [(1.0, "landing")]
+    assert "1.140 ± 0.070 (2)" in out["md"].read_text()
