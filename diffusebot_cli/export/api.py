@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from diffusebot_cli import console
-from diffusebot_cli.artifacts import atomic_path, sha256_file
+from diffusebot_cli.artifacts import all_or_none, atomic_path, sha256_file
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.export.controller import controller_table, write_controller
 from diffusebot_cli.export.mesh import ExportFrame, load_solid, mesh_report, surface_of, write_mesh
@@ -171,6 +171,7 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
     if opts.meshes:
         pending.append((manifest_path(opts.meshes[0]), "export manifest", partial(_write_json, doc=manifest)))
 
-    for path, _, write in pending:
-        write(path)
+    with all_or_none() as stage:  # every file of the export, or none when one fails
+        for path, _, write in pending:
+            write(stage(path))
     return [(path, what) for path, what, _ in pending]
