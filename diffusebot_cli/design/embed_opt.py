@@ -383,11 +383,12 @@ def embed_opt_for_task(
     import yaml
 
     from diffusebot_cli.design.objective import evaluator_factory
-    from diffusebot_cli.prior.text import embed_prompts
+    from diffusebot_cli.prior.text import check_text, embed_prompts
     from diffusebot_cli.sim.mpm import check_arch
 
     if mode not in MODES:
         raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
+    check_text(prompt, "--prompt")
     if mode == "text" and not prompt.strip():
         raise DiffusebotError("--mode text needs a non-empty --prompt")
     arch = check_arch(arch or recipe.sim.arch)

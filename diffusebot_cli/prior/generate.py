@@ -11,7 +11,7 @@ import torch
 
 from ..errors import DiffusebotError
 from .sampler import sample
-from .text import embed_prompts
+from .text import check_text, embed_prompts
 from .weights import load_prior
 
 EMBEDDINGS_DIR = Path(__file__).parent / "embeddings"
@@ -59,10 +59,7 @@ POINTS_RANGE = (32, 65_536)
 
 
 def _text(prompt: str, what: str, encoder_name: str) -> np.ndarray:
-    try:
-        prompt.encode("utf-8")
-    except UnicodeEncodeError:
-        raise DiffusebotError(f"{what} is not valid UTF-8 text") from None
+    check_text(prompt, what)
     if not prompt.strip():
         raise DiffusebotError(f"{what} is empty: give some text, e.g. \"a four-legged animal\"")
     if encoder_name != "all-MiniLM-L6-v2":

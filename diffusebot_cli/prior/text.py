@@ -111,6 +111,18 @@ def default_encoder() -> MiniLMEncoder:
     return _DEFAULT
 
 
+def check_text(text: str, what: str) -> str:
+    """``text`` if it is valid UTF-8 (a terminal can hand over undecodable bytes), else an error
+    naming ``what`` (e.g. ``--prompt``)."""
+    from diffusebot_cli.errors import DiffusebotError
+
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        raise DiffusebotError(f"{what} is not valid UTF-8 text") from None
+    return text
+
+
 def embed_prompts(prompts: Sequence[str], encoder: Encoder | None = None) -> np.ndarray:
     """Condition vectors (len(prompts), D) for prompts with the given (default MiniLM) encoder."""
     return (encoder or default_encoder()).encode(list(prompts))
