@@ -13,6 +13,7 @@ from diffusebot_cli import __version__, console
 from diffusebot_cli.artifacts import all_or_none
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.outputs import check_output
+from diffusebot_cli.recipes import TASKS
 
 app = typer.Typer(
     name="diffusebot",
@@ -94,7 +95,7 @@ def inspect_command(
 
 @app.command("recipe")
 def recipe_command(
-    task: Annotated[str, typer.Argument(help="task name: balancing, landing, crawling, hurdling, gripping, moving_box")],
+    task: Annotated[str, typer.Argument(help=f"task name: {', '.join(TASKS)}")],
     recipe: RecipeOpt = None,
     profile: ProfileOpt = "quick",
     sets: SetOpt = None,
@@ -438,9 +439,7 @@ def table_command(
         "runs/table"
     ),
     profile: ProfileOpt = "quick",
-    tasks: Annotated[str, typer.Option("--tasks", help="comma-separated tasks")] = ",".join(
-        ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
-    ),
+    tasks: Annotated[str, typer.Option("--tasks", help="comma-separated tasks")] = ",".join(TASKS),
     tables: Annotated[str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5")] = "1,2,5",
     n: Annotated[int, typer.Option("--n", help="samples (seeds) per cell")] = 20,
     rows: Annotated[str, typer.Option("--rows", help="only these methods, comma-separated (e.g. none,EO); default all")] = "",

@@ -180,7 +180,7 @@ class PriorConfig:
     weights: str = _f("", "Point-E/diffusebot weights file; empty: the shipped prior")
     sampler: str = _f("ddpm", "ddpm (ancestral) or ddim (deterministic), both on a respaced schedule")
     steps: int = _f(128, "sampler steps on the respaced schedule (1024: the full chain)")
-    guidance_scale: float = _f(3.0, "classifier-free guidance scale s (Eq. 2)")
+    guidance_scale: float = _f(3.0, "classifier-free guidance scale s (Eq. 3)")
     precision: str = _f("bf16", "bf16 (the network under bfloat16 autocast when sampling, 2.4x faster on a CPU with AMX) or fp32")
 
 
