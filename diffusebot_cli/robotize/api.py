@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from diffusebot_cli import console
-from diffusebot_cli.artifacts import read_artifact, read_ply
+from diffusebot_cli.artifacts import all_or_none, read_artifact, read_ply
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.picture import save_robot_png
@@ -89,10 +89,12 @@ def robotize_to_files(
         )
     many = len(robots) > 1
     written = []
-    for i, robot in enumerate(robots):
-        path = write_robot(_numbered(output, i, many), robot, recipe, parents=parents, seed=seed)
-        if png is not None:
-            title = f"{recipe.task}: {len(robot.positions)} particles"
-            save_robot_png(_numbered(png, i, many), robot.positions, robot.actuator, title=title)
-        written.append((path, robot))
+    with all_or_none() as stage:  # every robot and picture, or none when one fails
+        for i, robot in enumerate(robots):
+            path = _numbered(output, i, many)
+            write_robot(stage(path), robot, recipe, parents=parents, seed=seed)
+            if png is not None:
+                title = f"{recipe.task}: {len(robot.positions)} particles"
+                save_robot_png(stage(_numbered(png, i, many)), robot.positions, robot.actuator, title=title)
+            written.append((path, robot))
     return written
