@@ -29,8 +29,8 @@ from skimage import measure
 
 from diffusebot_cli import console
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.robotize.solidify import inside_lattice_points
-from diffusebot_cli.sim.lattice import particle_lattice
 
 # Seeds move up to this fraction of a spacing from their grid site along each axis: irregular
 # (isotropic on average) cells while neighbours stay at least 0.4 spacing apart.

@@ -19,8 +19,8 @@ from scipy.spatial import cKDTree
 
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.export.mesh import ExportFrame, make_printable, mesh_occupancy, particle_spacing_of
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.robotize.solidify import inside_lattice_points
-from diffusebot_cli.sim.lattice import particle_lattice
 
 # Region grid cells per particle spacing: at 2 a 552-particle sphere's regions, contoured at a
 # fixed level, already summed to 98.9% of the whole; the volume matching below does the rest.

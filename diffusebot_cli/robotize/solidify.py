@@ -10,7 +10,7 @@ import numpy as np
 import trimesh
 
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.lattice import particle_lattice
 
 # Columns are cast a tiny, irrational fraction of a spacing off the lattice so a ray never runs
 # exactly through a mesh edge or vertex (which would count one crossing twice).

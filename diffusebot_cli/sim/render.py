@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.mpm import Box
 
 GROUP_COLOURS = np.array(

@@ -9,12 +9,12 @@ import trimesh
 
 from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.actuators import assign_actuators
 from diffusebot_cli.robotize.primitives import primitive_mesh
 from diffusebot_cli.robotize.robot import particle_spacing, robot_from_mesh, write_robot
 from diffusebot_cli.robotize.solidify import solidify
-from diffusebot_cli.sim.lattice import particle_lattice
 
 
 @pytest.mark.parametrize(

@@ -16,8 +16,8 @@ import json
 import numpy as np
 import torch
 
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.controllers import SineController
-from diffusebot_cli.sim.lattice import particle_lattice
 from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, init_taichi, rollout
 
 FRAMES = 3

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.tasks import RobotSpec
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from diffusebot_cli.sim.lattice import particle_lattice
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, rollout
 
 DX = 0.01

@@ -1,6 +1,6 @@
 """The baseline design representations of the paper's Table 2 (Sec. 3.2, appendix "baselines").
 
-Every representation maps the task workspace's particle lattice (M sites, ``sim/lattice.py``) to
+Every representation maps the task workspace's particle lattice (M sites, ``lattice.py``) to
 a per-site design: occupancy in [0, 1] (geometry), Young's modulus (stiffness) and a membership
 over the task's A actuator groups (softmax; A = 0 for passive tasks). They differ only in how
 the M x (2 + A) raw design values are parameterised:

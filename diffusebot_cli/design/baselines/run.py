@@ -54,10 +54,10 @@ from diffusebot_cli.design.baselines.representations import (
 from diffusebot_cli.design.codesign import codesign_times
 from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.robot import Robot, particle_spacing
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
-from diffusebot_cli.sim.lattice import particle_lattice
 
 METHODS = ("particle", "voxel", "implicit", "cppn", "diffaqua")
 

@@ -15,8 +15,8 @@ import numpy as np
 import torch
 
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
-from diffusebot_cli.sim.lattice import particle_lattice
 from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, Trajectory, lame, rollout
 
 DTYPES = {"float32": "f32", "float64": "f64", "f32": "f32", "f64": "f64"}
