@@ -513,6 +513,23 @@ def export_command(
         console.status(f"wrote {path}: {what}")
 
 
+@app.command("report")
+def report_command(
+    paths: Annotated[list[Path], typer.Argument(help="artifacts (.h5) and run or table folders")],
+    output: Annotated[Path, typer.Option("--output", "-o", help="the HTML page to write")] = Path("report.html"),
+    simulate: Annotated[
+        bool, typer.Option("--simulate/--no-simulate", help="simulate a robot or design given without its rollout")
+    ] = True,
+) -> None:
+    """One self-contained HTML page (opens offline): 3D robots, rollout playback, curves, provenance."""
+    from diffusebot_cli.report import write_report
+
+    check_output(output, "-o", suffixes=(".html",), inputs=paths)
+    with console.progress("writing the report", total=None):
+        path = write_report(paths, output, simulate)
+    console.status(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+
+
 INTERRUPTED = "interrupted: the outputs reported as written are complete; nothing else was written"
 
 

@@ -118,12 +118,12 @@ def check_output(
             return path
         _writable_folder(path, flag)
         return path
+    if path.is_dir():
+        raise DiffusebotError(f"{flag} {path}: is a folder; give a file name")
     if suffixes is not None:
         allowed = tuple(suffixes)
         if path.suffix.lower() not in allowed:
             raise DiffusebotError(f"{flag} {path}: expected a {' or '.join(allowed)} file name")
-    if path.is_dir():
-        raise DiffusebotError(f"{flag} {path}: is a folder; give a file name")
     _writable_folder(path, flag)
     if path.exists():
         if not os.access(path.parent, os.W_OK | os.X_OK):

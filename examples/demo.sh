@@ -19,4 +19,6 @@ $DB inspect "$OUT/design.h5"
 # Printable files: the body in millimetres, one mesh per actuator region, the controller.
 $DB export "$OUT/design.h5" --stl "$OUT/robot.stl" --actuators "$OUT/regions" --controller "$OUT/controller.csv"
 $DB inspect "$OUT/robot.stl"
+# One page to look at: the crawler in 3D with its rollout, the design history, the samples.
+$DB report "$OUT/design.h5" "$OUT/samples.h5" -o "$OUT/report.html"
 echo "demo finished in $(( $(date +%s) - start )) s; outputs in $OUT/"

@@ -209,14 +209,6 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
 def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
     """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
     (``frames`` defaults to the recipe's)."""
-    from diffusebot_cli.artifacts import read_artifact
-    from diffusebot_cli.recipes import recipe_from_dict
-    from diffusebot_cli.sim.controllers import controller_from_artifact
-    from diffusebot_cli.sim.simulate import evaluate, renderer_for
-    from diffusebot_cli.sim.tasks import RobotSpec
+    from diffusebot_cli.sim.simulate import renderer_for, simulate_artifact
 
-    art = read_artifact(design, ("design", "robot"))
-    recipe = recipe_from_dict(art.config)
-    controller = controller_from_artifact(art)
-    res = evaluate(RobotSpec.from_data(art.data), recipe, controller, frames=frames, arch=arch)
-    return write_video(video, renderer_for(res).frames())
+    return write_video(video, renderer_for(simulate_artifact(design, arch=arch, frames=frames)).frames())

@@ -110,6 +110,22 @@ def simulate_file(
     return evaluate(robot, recipe, controller, frames, arch, on_frame)
 
 
+def simulate_artifact(path: str | Path, arch: str | None = None, frames: int | None = None) -> SimResult:
+    """Simulate a design (or robot) artifact with the recipe and controller it stores."""
+    from diffusebot_cli.recipes import recipe_from_dict
+
+    art = read_artifact(path, ("design", "robot"))
+    if not art.config:
+        raise DiffusebotError(f"{path}: stores no recipe to simulate it with")
+    recipe = recipe_from_dict(art.config)
+    return evaluate(RobotSpec.from_data(art.data), recipe, controller_from_artifact(art), frames=frames, arch=arch)
+
+
+def rollout_positions(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
+    """(T, N, 3) finite per-frame positions of every particle and each particle's body id."""
+    return _frames_and_actuation(res)[0], res.episode.sim.particles.body
+
+
 def _frames_and_actuation(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
     """Finite per-frame positions and the actuation at each stored frame (T rows each)."""
     traj = res.trajectory
