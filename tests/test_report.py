@@ -3,9 +3,11 @@ network off (the page reports its own status), its size, and bad input."""
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -74,7 +76,8 @@ def test_bad_input_is_one_line(run_cli, tmp_path):
 def test_the_page_renders_in_a_browser_with_the_network_off(run_folder, tmp_path):
     from PIL import Image
 
-    out = write_report([run_folder], tmp_path / "report.html")
+    # DIFFUSEBOT_REPORT_PAGE checks another page (the demo's: how the README's screenshot is made)
+    out = Path(os.environ.get("DIFFUSEBOT_REPORT_PAGE") or write_report([run_folder], tmp_path / "report.html")).resolve()
     flags = [CHROMIUM, "--headless=new", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
              "--enable-unsafe-swiftshader", "--host-resolver-rules=MAP * ~NOTFOUND", "--virtual-time-budget=10000"]
     dom = subprocess.run(flags + ["--dump-dom", out.as_uri()], capture_output=True, text=True, timeout=120).stdout
@@ -86,3 +89,5 @@ def test_the_page_renders_in_a_browser_with_the_network_off(run_folder, tmp_path
     image = np.asarray(Image.open(shot).convert("L"), np.float64)
     view = image[180:590, 25:660]  # the first 3D view (640 x 420 at the top of the page)
     assert view.std() > 5, "the 3D view is blank"
+    if os.environ.get("DIFFUSEBOT_REPORT_SCREENSHOT"):  # how the README's picture is made
+        shutil.copy(shot, os.environ["DIFFUSEBOT_REPORT_SCREENSHOT"])
