@@ -137,9 +137,12 @@ def _sheet(points: np.ndarray) -> str:
 def _provenance(art: Artifact) -> str:
     rows = [("kind", art.kind), ("file", f"{art.path} (sha256 {sha256_file(art.path)[:16]}...)"),
             ("seed", "none" if art.seed is None else str(art.seed))]
-    for key in ("created_by", "task", "method", "score", "schema_version"):
+    for key in ("created_by", "task", "method", "score", "schema_version", "wall_s"):
         if key in art.attrs:
             rows.append((key, str(art.attrs[key])))
+    if "history/wall_s" in art.data:
+        rows.append(("wall time", f"{float(np.nansum(art.data['history/wall_s'])):.0f} s over "
+                                  f"{len(art.data['history/wall_s'])} epochs"))
     parents = "<br>".join(f"{html.escape(str(p.get('path', '')))} <code>{html.escape(str(p.get('sha256', ''))[:16])}</code>"
                           for p in art.parents) or "none"
     cells = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in rows)
@@ -247,6 +250,9 @@ def _artifact_section(page: _Page, art: Artifact, labels: dict[int, np.ndarray],
             epochs = np.arange(1, len(next(iter(series.values()))) + 1)
             parts.append(f"<img src='{_curves('embedding optimisation per epoch', epochs, series, 'epoch')}'>")
         parts.append(f"<p>|c| = {float(np.linalg.norm(d['embedding'])):.3f}</p>")
+    video = art.path.with_suffix(".mp4")
+    if video.exists():  # the rendered video beside it (a relative link: the page stays offline)
+        parts.append(f"<p>video: <a href='{html.escape(video.name)}'>{html.escape(video.name)}</a></p>")
     parts.append(_provenance(art))
     page.add(f"{art.kind}: {art.path.name}", "".join(parts))
 
