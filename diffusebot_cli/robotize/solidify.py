@@ -84,6 +84,13 @@ def inside_lattice_points(mesh: trimesh.Trimesh, points: np.ndarray, spacing: fl
     return (below % 2) == 1
 
 
+def _check_closed(mesh: trimesh.Trimesh, where: str) -> None:
+    if len(mesh.faces) == 0:
+        raise DiffusebotError(f"{where}: the mesh has no faces")
+    if not mesh.is_watertight:
+        raise DiffusebotError(f"{where}: the mesh is not watertight, so it has no well-defined interior")
+
+
 def solidify(mesh: trimesh.Trimesh, spacing: float, *, where: str = "mesh", min_particles: int = 8) -> np.ndarray:
     """Solid particles evenly inside a watertight mesh, on the simulator's particle lattice.
 
@@ -98,10 +105,7 @@ def solidify(mesh: trimesh.Trimesh, spacing: float, *, where: str = "mesh", min_
     -------
     (N, 3) float32 particle positions.
     """
-    if len(mesh.faces) == 0:
-        raise DiffusebotError(f"{where}: the mesh has no faces")
-    if not mesh.is_watertight:
-        raise DiffusebotError(f"{where}: the mesh is not watertight, so it has no well-defined interior")
+    _check_closed(mesh, where)
     lower, upper = mesh.bounds
     lattice = particle_lattice(lower, upper, spacing)
     inside = lattice[inside_lattice_points(mesh, lattice, spacing)]
@@ -132,7 +136,9 @@ def soft_solidify(
     A lattice point at signed depth ``d`` below the surface fills ``clip(1/2 + d / spacing, 0, 1)``
     of its cell (1/2 on the surface, the share a plane through it leaves inside). Candidates are the
     points inside the mesh (ray parity) and their 26 lattice neighbours, so a separate shell of the
-    field (a speck the mesh's largest component dropped) adds nothing.
+    field (a speck the mesh's largest component dropped) adds nothing. The particle count is
+    checked on the part-filled set: a thin plate with fewer than ``min_particles`` sites inside it
+    still has enough particles around them.
 
     Parameters
     ----------
@@ -148,11 +154,12 @@ def soft_solidify(
     """
     from scipy.ndimage import binary_dilation
 
-    solidify(mesh, spacing, where=where, min_particles=min_particles)  # the same checks and errors
+    _check_closed(mesh, where)
     lower, upper = mesh.bounds
     lattice = particle_lattice(lower - spacing, upper + spacing, spacing)
     inside = inside_lattice_points(mesh, lattice, spacing)
-    ijk = np.rint((lattice - lattice.min(axis=0)) / spacing).astype(np.int64)
+    origin = lattice.min(axis=0)
+    ijk = np.rint((lattice - origin) / spacing).astype(np.int64)
     grid = np.zeros(ijk.max(axis=0) + 1, dtype=bool)
     grid[tuple(ijk[inside].T)] = True
     near = binary_dilation(grid, structure=np.ones((3, 3, 3), bool))[tuple(ijk.T)]

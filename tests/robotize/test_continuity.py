@@ -103,3 +103,17 @@ def test_noise_of_1e4_barely_changes_labels_and_score(task):
         s1 = evaluate(robot_spec(second), recipe, arch="cpu").metric
         assert agree > 0.98, (seed, agree)
         assert abs(s1 - s0) < 0.05 * abs(s0), (seed, s0, s1)
+
+
+def test_a_plate_with_few_sites_inside_still_fills_with_part_filled_particles():
+    """Embedding optimisation on landing drove samples to plates this thin: 2 to 5 lattice sites
+    inside, so a count of full particles refused 9 of 20 of them."""
+    from diffusebot_cli.errors import DiffusebotError
+
+    half = np.array([0.006, 0.3 * H, 0.006])  # 2 x 2 sites inside, 0.6 spacings thick
+    plate = trimesh.creation.box(2 * half).apply_translation([0, 0.5 * H, 0])
+    with pytest.raises(DiffusebotError, match="no usable interior"):
+        solidify(plate, H)
+    pos, fill = soft_solidify(plate, H, lambda p: _box_depth(half)(p - [0, 0.5 * H, 0]))
+    # the linear rule fills a plate thinner than a spacing by 1/2 + t / 2h (0.8 here, for 0.6): 48% over
+    assert len(pos) >= 8 and abs(fill.sum() * H**3 / np.prod(2 * half) - 1) < 0.5
