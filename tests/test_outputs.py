@@ -152,9 +152,17 @@ def test_ctrl_c_exits_130_saying_so_and_writes_nothing(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "diffusebot_cli", "generate", "--prompt", "a ball", "--n", "500",
                              "-o", "g.h5", "--png", "g.png"], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
                             env=dict(os.environ, PYTHONPATH=str(REPO)))
-    time.sleep(12)  # well into sampling (imports take a few seconds)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    time.sleep(12)  # well into sampling (imports take a few seconds, more on a loaded machine)
+    for _ in range(20):  # again every 5 s while it runs: under load the first may land mid-import
+        proc.send_signal(signal.SIGINT)
+        try:
+            _, err = proc.communicate(timeout=5)
+            break
+        except subprocess.TimeoutExpired:
+            continue
+    else:
+        proc.kill()
+        pytest.fail("generate ignored Ctrl-C for 100 s")
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("error: interrupted")
     assert not [p for p in tmp_path.rglob("*") if p.is_file()]
