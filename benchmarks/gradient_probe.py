@@ -4,7 +4,7 @@ Usage: python benchmarks/gradient_probe.py [--task crawling] [--n 12] [--steps 0
            [--profile quick] [--set key=value ...] [-o probe.json]
 For seeds 0..n-1: a plain sample x0 from the task's shipped embedding, its robot (labels and normals
 carried to the perturbed robots, as within a co-design run), the loss gradient g = dL/dx0 through
-``solid_from_sample`` with the prescribed controller, and the task score after moving x0 by h (RMS
+the recipe's ``codesign.gradient_map`` with the prescribed controller, and the task score after moving x0 by h (RMS
 per coordinate) along three unit-RMS directions: -g (descent), +g (ascent) and a random direction.
 If the gradient carries information, descent beats random beats ascent, paired over the seeds.
 Also prints the first-order prediction h |g| sqrt(3P) against the realised change along -g.
@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from diffusebot_cli.design.codesign import design_gradient
 from diffusebot_cli.design.objective import TaskObjective
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.errors import DiffusebotError
@@ -25,7 +26,6 @@ from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.robotize.gradmap import solid_from_sample
 from diffusebot_cli.robotize.points import RunRobotizer
 
 DIRECTIONS = ("descent", "ascent", "random")
@@ -69,10 +69,9 @@ def main() -> None:
             print(f"seed {seed}: {exc}", flush=True)
             continue
         objective = TaskObjective(recipe)
-        x_var = torch.tensor(x0, dtype=torch.float32, requires_grad=True)
-        loss, score = objective(base, solid_from_sample(x_var, base, alpha=recipe.robotize.kernel_alpha))
-        loss.backward()
-        g = x_var.grad.double().numpy()
+        _, score, grad = design_gradient(objective, base, torch.tensor(x0, dtype=torch.float32),
+                                         recipe.codesign.gradient_map, recipe.robotize.kernel_alpha)
+        g = grad.double().numpy()
         rms = float(np.sqrt(np.mean(g**2)))
         if rms == 0:
             print(f"seed {seed}: zero gradient", flush=True)

@@ -224,6 +224,10 @@ class CodesignConfig:
         "0 for passive tasks"
     )
     renorm_scale: float = _f(10.0, "cap on the physics term's RMS, in units of epsilon's RMS (Table 4's renorm scale)")
+    gradient_map: str = _f(
+        "kernel", "d solid / d x0_hat: kernel (the paper's Gaussian kernel on particle positions), fill (the "
+        "derivative of the particles' fill, the solid robotizing builds) or both"
+    )
     reset_controller: bool = _f(False, "reset the controller at each diffusion step instead of inheriting it")
     finetune_steps: int = _f(0, "controller fine-tuning steps after sampling")
 
@@ -458,6 +462,7 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
         (recipe.embed_opt.top_k >= 1, "embed_opt.top_k must be at least 1"),
         (recipe.embed_opt.train_on in ("topk", "weighted"), "embed_opt.train_on must be topk or weighted"),
+        (recipe.codesign.gradient_map in ("kernel", "fill", "both"), "codesign.gradient_map must be kernel, fill or both"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),
         (recipe.codesign.t_min <= recipe.codesign.t_max, "codesign.t_min must not exceed codesign.t_max"),
         (recipe.codesign.delta_t > 0, "codesign.delta_t must be positive"),

@@ -73,6 +73,7 @@ def test_overrides_apply_with_types():
         ("codesign.mcmc_steps=-1", "codesign.mcmc_steps (K) must not be negative"),
         ("codesign.t_min=500", "codesign.t_min must not exceed codesign.t_max"),
         ("sim.dtype=float16", "sim.dtype must be float32 or float64"),
+        ("codesign.gradient_map=voxels", "codesign.gradient_map must be kernel, fill or both"),
         ("setup.workspace=3", "'setup.workspace' must be a list"),
         ("nosuchsection.x=1", "unknown recipe key 'nosuchsection'"),
         ("novalue", "must look like key.path=value"),

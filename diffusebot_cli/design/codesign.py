@@ -42,7 +42,7 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.sampler import GuidedDenoiser, sample
 from diffusebot_cli.prior.schedule import Schedule
 from diffusebot_cli.recipes import CodesignConfig, Recipe
-from diffusebot_cli.robotize.gradmap import solid_from_sample
+from diffusebot_cli.robotize.gradmap import fill_from_sample, solid_from_sample
 from diffusebot_cli.robotize.robot import Robot
 
 
@@ -55,8 +55,8 @@ class Objective(Protocol):
 
     def reset_controller(self) -> None: ...
 
-    def __call__(self, robot: Robot, solid: torch.Tensor) -> tuple[torch.Tensor, float]:
-        """(loss tensor differentiable in ``solid`` and the controller, task score)."""
+    def __call__(self, robot: Robot, solid: torch.Tensor, fill: torch.Tensor | None = None) -> tuple[torch.Tensor, float]:
+        """(loss tensor differentiable in ``solid``, ``fill`` and the controller, task score)."""
         ...
 
 
@@ -137,6 +137,23 @@ def controller_optimizer(params: list[torch.Tensor], gamma: float) -> torch.opti
     return torch.optim.Adam(groups)
 
 
+def design_gradient(
+    objective: Objective, robot: Robot, x0_hat: torch.Tensor, gradient_map: str, alpha: float
+) -> tuple[float, float, torch.Tensor]:
+    """Loss, score and dL/dx0_hat of ``robot`` made from ``x0_hat`` (P, 3) (Sec. 2.3's chain, with
+    the map ``gradient_map`` of ``robotize/gradmap.py``); dL/dphi accumulates on the controller."""
+    x0_var = x0_hat.detach().clone().requires_grad_(True)
+    if gradient_map == "fill":
+        solid = torch.as_tensor(robot.positions, dtype=x0_var.dtype)
+    else:
+        solid = solid_from_sample(x0_var, robot, alpha=alpha)
+    fill = fill_from_sample(x0_var, robot) if gradient_map in ("fill", "both") else None
+    loss, score = objective(robot, solid, fill)
+    loss.backward()
+    grad = x0_var.grad if x0_var.grad is not None else torch.zeros_like(x0_var)
+    return float(loss.detach()), float(score), grad
+
+
 class _DesignStepper:
     """The K Langevin steps of Eq. 6 and the controller updates of Eq. 7 at one diffusion time."""
 
@@ -149,15 +166,10 @@ class _DesignStepper:
     def loss_and_grad(self, x0_hat: torch.Tensor) -> tuple[float, float, torch.Tensor]:
         """Loss, score and dL/dx0_hat of one design; also accumulates dL/dphi on the controller."""
         robot = self.robotize(x0_hat.detach().numpy())
-        x0_var = x0_hat.detach().clone().requires_grad_(True)
-        solid = solid_from_sample(x0_var, robot, alpha=self.alpha)
-        loss, score = self.objective(robot, solid)
         if self.control_opt is not None:
             self.control_opt.zero_grad(set_to_none=True)
-        loss.backward()
         self.simulations += 1
-        grad = x0_var.grad if x0_var.grad is not None else torch.zeros_like(x0_var)
-        return float(loss.detach()), float(score), grad
+        return design_gradient(self.objective, robot, x0_hat, self.cfg.gradient_map, self.alpha)
 
     def control_step(self) -> None:
         # Eq. 7: phi <- phi - gamma * (Adam-normalised) dL/dphi

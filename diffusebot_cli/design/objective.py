@@ -22,6 +22,7 @@ from diffusebot_cli.robotize.robot import Robot
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
 from diffusebot_cli.sim.simulate import evaluate
 from diffusebot_cli.sim.tasks import RobotSpec, get_task
+from diffusebot_cli.sim.tasks.base import placement_jacobian
 
 
 def robot_spec(robot: Robot) -> RobotSpec:
@@ -101,14 +102,25 @@ class TaskObjective:
         if self.controller is not None and self._initial_state is not None:
             self.controller.load_state_dict(self._initial_state)
 
-    def rollout(self, robot: Robot, solid: torch.Tensor | None = None):
-        """The episode and trajectory of ``robot``, its designed particles at ``solid`` when given."""
-        episode = self.task.build(robot_spec(robot), self.recipe, arch=self.arch)
+    def rollout(self, robot: Robot, solid: torch.Tensor | None = None, fill: torch.Tensor | None = None):
+        """The episode and trajectory of ``robot``, its designed particles at ``solid`` and with the
+        fill ``fill`` (both differentiable, values as the robot's) when given."""
+        spec = robot_spec(robot)
+        episode = self.task.build(spec, self.recipe, arch=self.arch)
+        material = None
+        if fill is not None:
+            material = episode.material_scaled(fill / fill.detach())
+            # the task places the robot by its solid's bounds, which move with the fill on them
+            index, jacobian = placement_jacobian(self.task, spec, self.recipe)
+            lift = fill[index] - fill[index].detach()
+            moved = (lift[:, None] * torch.from_numpy(jacobian)).sum(0)
+            base = torch.as_tensor(robot.positions) if solid is None else solid
+            solid = base + moved.to(base.dtype)
         x0 = None if solid is None else episode.initial_positions(solid)
-        return episode, episode.run(x0=x0, controller=self.controller)
+        return episode, episode.run(x0=x0, controller=self.controller, material=material)
 
-    def __call__(self, robot: Robot, solid: torch.Tensor) -> tuple[torch.Tensor, float]:
-        episode, traj = self.rollout(robot, solid)
+    def __call__(self, robot: Robot, solid: torch.Tensor, fill: torch.Tensor | None = None) -> tuple[torch.Tensor, float]:
+        episode, traj = self.rollout(robot, solid, fill)
         if traj.failed:
             self.last_failure = traj.failure
             # no usable gradient from a blown-up rollout: a zero loss attached to the graph

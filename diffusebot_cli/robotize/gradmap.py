@@ -1,15 +1,27 @@
-"""The Gaussian-kernel gradient map d Psi_geo / d x0_hat (paper Sec. 2.3, the du/dv equation
-after L_recon): each solid point u is linearly controlled by the surface points v near it,
+"""d Psi_geo / d x0_hat: how the robot's solid changes with the diffusion sample (paper Sec. 2.3).
 
-    du/dv = exp(-alpha |u - v|^2) / sum_v' exp(-alpha |u - v'|^2),   alpha = 20,
+Two maps, chosen by ``codesign.gradient_map``:
 
-so a loss gradient on the solid particles becomes a gradient on the diffusion sample x0_hat.
+* ``kernel``, the paper's Gaussian-kernel map (the du/dv equation after L_recon): each solid point
+  u is linearly controlled by the surface points v near it,
+
+      du/dv = exp(-alpha |u - v|^2) / sum_v' exp(-alpha |u - v'|^2),   alpha = 20,
+
+  so a loss gradient on the solid particles' positions becomes a gradient on x0_hat;
+* ``fill``, the derivative of the robot robotizing actually builds: its particles sit on a fixed
+  lattice and only their fill (the share of the cell inside the surface) changes with x0_hat, so
+  dL/dx0_hat = sum_i dL/dfill_i dfill_i/dx0_hat, through the normalisation, DPSR and the depth
+  read from its field, with the normals (and SAP's correction of the points) held fixed.
 """
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import torch
+
+from diffusebot_cli.robotize.dpsr import DPSR
 
 
 class GaussianKernelMap(torch.autograd.Function):
@@ -64,11 +76,56 @@ def solid_from_sample(x0_hat: torch.Tensor, robot, alpha: float = 20.0) -> torch
     mapped = GaussianKernelMap.apply(x0_hat, solid_src, alpha, length)
     center, scale = center0, torch.tensor(scale0, dtype=x0_hat.dtype)
     if robot.core_mask is not None:
-        core = x0_hat[torch.from_numpy(np.asarray(robot.core_mask, bool))]
-        lo, hi = core.min(0).values, core.max(0).values
-        workspace = torch.as_tensor(np.asarray(robot.workspace, np.float64), dtype=x0_hat.dtype)
-        fit_center, fit_scale = (lo + hi) / 2, (workspace / (hi - lo)).min()
+        fit_center, fit_scale = _fitted_normalisation(x0_hat, robot)
         # values as robotizing computed them (float64), gradients of the refit
         center = center0 + (fit_center - fit_center.detach())
         scale = scale + (fit_scale - fit_scale.detach())
     return (mapped - center) * scale
+
+
+@functools.lru_cache(maxsize=4)
+def _dpsr(res: int, sigma: float) -> DPSR:
+    return DPSR(res, sigma)
+
+
+def _fitted_normalisation(x0_hat: torch.Tensor, robot) -> tuple[torch.Tensor, torch.Tensor]:
+    """Centre and scale of the bounding box of the core points (as ``fit_to_workspace``), in torch."""
+    core = x0_hat[torch.from_numpy(np.asarray(robot.core_mask, bool))]
+    lo, hi = core.min(0).values, core.max(0).values
+    workspace = torch.as_tensor(np.asarray(robot.workspace, np.float64), dtype=x0_hat.dtype)
+    return (lo + hi) / 2, (workspace / (hi - lo)).min()
+
+
+def fill_from_sample(x0_hat: torch.Tensor, robot) -> torch.Tensor:
+    """The robot's particle fill (N,), equal to ``robot.fill``, differentiable w.r.t. ``x0_hat``.
+
+    Parameters
+    ----------
+    x0_hat : (P, 3) the sample the robot was made from (source frame).
+    robot : a :class:`~diffusebot_cli.robotize.robot.Robot` from ``robotize_points`` (it records the
+        DPSR fit, ``robot.surface``).
+
+    The fill is ``clip(1/2 + depth / spacing, 0, 1)`` with ``depth`` read from DPSR's field of the
+    normalised core points; the value returned is robotizing's own (float64 rounding aside, the
+    recomputed fill agrees to ~1e-6: ``tests/robotize/test_gradmap.py``), the gradient the recomputation's.
+    """
+    fill = recomputed_fill(x0_hat, robot)
+    value = torch.as_tensor(robot.fill, dtype=torch.float64)
+    return value + (fill - fill.detach())
+
+
+def recomputed_fill(x0_hat: torch.Tensor, robot) -> torch.Tensor:
+    """The fill robotizing computes, recomputed in torch from ``x0_hat`` and ``robot.surface``."""
+    from diffusebot_cli.robotize.points import indicator_depth
+
+    fit = robot.surface
+    if fit is None or robot.core_mask is None:
+        raise ValueError("the fill map needs a robot made by robotize_points (it records the DPSR fit)")
+    x = x0_hat.to(torch.float64)
+    center, scale = _fitted_normalisation(x, robot)
+    core = x[torch.from_numpy(np.asarray(robot.core_mask, bool))]
+    target = (core - center) * scale / fit.length + 0.5  # workspace frame -> DPSR's unit cube
+    points = target.to(torch.float32) + torch.from_numpy(fit.offset)
+    phi = _dpsr(fit.res, float(fit.sigma))(points, torch.from_numpy(fit.normals))
+    depth = indicator_depth(phi.to(torch.float64), torch.as_tensor(robot.positions, dtype=torch.float64), fit.length)
+    return (0.5 + depth / fit.spacing).clamp(0.0, 1.0)

@@ -20,7 +20,7 @@ from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.dpsr import interpolate
 from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, stray_mask
 from diffusebot_cli.robotize.primitives import fit_to_workspace
-from diffusebot_cli.robotize.robot import Robot, build_robot
+from diffusebot_cli.robotize.robot import Robot, SurfaceFit, build_robot, particle_spacing
 from diffusebot_cli.robotize.sap import ReconstructionError, shape_as_points
 
 # The workspace spans this fraction of DPSR's periodic unit cube, leaving a margin so the
@@ -117,30 +117,36 @@ def robotize_points(
                         depth=field_depth(result.phi, length))
     robot.normal_estimator = used
     robot.core_mask = ~strays
+    robot.surface = SurfaceFit(offset=(result.points - target).astype(np.float32), normals=result.normals.astype(np.float32),
+                               res=cfg.grid_resolution, sigma=cfg.dpsr_sigma, length=float(length),
+                               spacing=particle_spacing(recipe))
     return robot
 
 
 def field_depth(phi: np.ndarray, length: float):
-    """Signed depth below the surface (inside positive, workspace units) from SAP's indicator field:
-    phi / |grad phi|, both trilinearly interpolated, so the depth, and the particles' fill made from
-    it, move continuously with the sample (the mesh is phi's zero level set).
+    """Signed depth below the surface (inside positive, workspace units) from SAP's indicator field,
+    as a callable on (M, 3) workspace points (:func:`indicator_depth` on ``phi``)."""
+    field = torch.from_numpy(np.asarray(phi, np.float64))
+    return lambda points: indicator_depth(field, torch.from_numpy(np.asarray(points, np.float64)), length).numpy()
+
+
+def indicator_depth(phi: torch.Tensor, points: torch.Tensor, length: float) -> torch.Tensor:
+    """phi / |grad phi| at workspace points, both trilinearly interpolated, so the depth, and the
+    particles' fill made from it, move continuously with the sample (the mesh is phi's zero level
+    set); differentiable in ``phi``.
 
     Parameters
     ----------
-    phi : (res, res, res) indicator on DPSR's unit cube (node i at i / res).
+    phi : (res, res, res) indicator on DPSR's unit cube (node i at i / res), inside positive.
+    points : (M, 3) workspace points.
     length : workspace length of the unit cube.
     """
     res = phi.shape[0]
-    field = torch.from_numpy(np.asarray(phi, np.float64))
-    slope = [torch.from_numpy(np.ascontiguousarray(g * res)) for g in np.gradient(np.asarray(phi, np.float64))]
-
-    def depth(points: np.ndarray) -> np.ndarray:
-        u = torch.from_numpy(np.asarray(points, np.float64) / length + 0.5)
-        grad = torch.stack([interpolate(g, u) for g in slope], dim=1)
-        norm = torch.linalg.vector_norm(grad, dim=1).clamp_min(1e-6)
-        return (interpolate(field, u) / norm * length).numpy()
-
-    return depth
+    slopes = torch.gradient(phi, spacing=1.0 / res)  # central differences, one-sided at the faces
+    u = points / length + 0.5
+    grad = torch.stack([interpolate(g, u) for g in slopes], dim=1)
+    norm = torch.linalg.vector_norm(grad, dim=1).clamp_min(1e-6)
+    return interpolate(phi, u) / norm * length
 
 
 class RunRobotizer:

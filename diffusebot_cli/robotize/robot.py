@@ -17,6 +17,21 @@ from diffusebot_cli.robotize.solidify import soft_solidify, solidify
 
 
 @dataclass
+class SurfaceFit:
+    """The DPSR fit a point-cloud robot's fill was read from, enough to differentiate the fill with
+    respect to the sample (``gradmap.fill_from_sample``): the field is DPSR of the core points (in
+    DPSR's unit cube) plus ``offset`` (SAP's correction of them; zero when it ran no iterations),
+    with ``normals``; a particle's depth is read from it at ``position / length + 1/2``."""
+
+    offset: np.ndarray  # (C, 3) float32, C = core points
+    normals: np.ndarray  # (C, 3) float32, oriented as DPSR used them
+    res: int
+    sigma: float
+    length: float  # workspace length of DPSR's unit cube
+    spacing: float  # particle spacing (fill = clip(1/2 + depth / spacing, 0, 1))
+
+
+@dataclass
 class Robot:
     """A simulatable soft robot in the task's workspace frame.
 
@@ -37,6 +52,7 @@ class Robot:
     normal_estimator: str = ""  # robotize_points: the normal estimator used ("pca" or "centroid")
     core_mask: np.ndarray | None = None  # robotize_points: the source points the normalisation was fitted to
     fill: np.ndarray | None = None  # (N,) float32 share of its lattice cell each particle fills; ones when None
+    surface: SurfaceFit | None = None  # robotize_points: the DPSR fit the fill was read from
 
     def __post_init__(self):
         if self.fill is None:

@@ -32,7 +32,7 @@ class FlatnessObjective:
     def reset_controller(self):
         pass
 
-    def __call__(self, robot, solid):
+    def __call__(self, robot, solid, fill=None):
         self.calls += 1
         loss = solid[:, 1].var() / solid[:, 0].var()
         return loss, -float(loss.detach())

@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.robotize.gradmap import GaussianKernelMap, solid_from_sample
+from diffusebot_cli.robotize.gradmap import GaussianKernelMap, fill_from_sample, recomputed_fill, solid_from_sample
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import primitive_mesh
 from diffusebot_cli.robotize.synthetic import noisy_sample
@@ -66,3 +66,48 @@ def test_solid_from_sample_returns_the_robot_and_chains_the_normalisation(crawle
     GaussianKernelMap.apply(x1, u, 20.0, max(robot.workspace) / robot.normalisation_scale)[:, 2].sum().backward()
     nearest = torch.argmin(((x1.detach() - u) ** 2).sum(1))
     assert torch.argmax(x1.grad[:, 2]) == nearest
+
+
+# --- the fill map: the derivative of the part-filled particles robotizing builds ---------------
+
+
+@pytest.fixture(scope="module", params=[0, 5], ids=["dpsr", "sap5"])
+def filled(request):
+    recipe = load_recipe("crawling", overrides=[f"robotize.sap_iterations={request.param}"])
+    points = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=0)
+    return points, robotize_points(points, recipe)
+
+
+def test_recomputed_fill_is_robotizings_fill(filled):
+    points, robot = filled
+    fill = recomputed_fill(torch.tensor(points, dtype=torch.float64), robot)
+    assert float((fill - torch.from_numpy(robot.fill.astype(np.float64))).abs().max()) < 1e-5
+    value = fill_from_sample(torch.tensor(points, dtype=torch.float64), robot)
+    assert np.array_equal(value.numpy(), robot.fill.astype(np.float64))
+
+
+def test_fill_gradient_matches_finite_differences(filled):
+    points, robot = filled
+    rng = np.random.default_rng(0)
+    direction, weights = rng.standard_normal(points.shape), torch.from_numpy(rng.random(len(robot.positions)))
+    x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
+    (weights * fill_from_sample(x0, robot)).sum().backward()
+    predicted = float((x0.grad.numpy() * direction).sum())
+    h = 1e-6
+
+    def at(x):
+        return float((weights * recomputed_fill(torch.tensor(x), robot)).sum())
+
+    finite = (at(points + h * direction) - at(points - h * direction)) / (2 * h)
+    assert predicted != 0
+    assert finite == pytest.approx(predicted, rel=0.02)
+
+
+def test_fill_gradient_of_a_translation_is_zero(filled):
+    # robotizing re-centres the sample, so a translation of x0_hat leaves every fill unchanged:
+    # with the normalisation held constant the translation would carry most of the gradient
+    points, robot = filled
+    x0 = torch.tensor(points, dtype=torch.float64, requires_grad=True)
+    fill_from_sample(x0, robot).sum().backward()
+    total = x0.grad.sum(0)
+    assert float(total.abs().max()) < 1e-6 * float(x0.grad.abs().sum())

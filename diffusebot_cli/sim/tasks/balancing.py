@@ -54,14 +54,18 @@ def soft_occupancy(x: torch.Tensor, lo: np.ndarray, shape: tuple[int, int, int],
 class Balancing(Task):
     name = "balancing"
 
+    def placement(self, robot: RobotSpec, recipe) -> np.ndarray:
+        """Centred over the stick, resting on its top."""
+        lo, hi = solid_bounds(robot, spacing_of(recipe))
+        mid = (lo + hi) / 2
+        return np.array([-mid[0], float(recipe.setup.platform_size[1]) - lo[1], -mid[2]])
+
     def build(self, robot: RobotSpec, recipe, arch: str = "auto", frames: int | None = None) -> Episode:
         frames = recipe.sim.frames if frames is None else frames
         st = recipe.setup
         size = np.asarray(st.platform_size, float)
         stick = Box((0.0, size[1] / 2, 0.0), tuple(size / 2))
-        lo, hi = solid_bounds(robot, spacing_of(recipe))
-        mid = (lo + hi) / 2
-        offset = np.array([-mid[0], size[1] - lo[1], -mid[2]])
+        offset = self.placement(robot, recipe)
         parts = robot_particles(robot, recipe, offset)
         parts.v = np.tile(np.asarray(st.initial_velocity, float), (parts.n, 1))
         lo, hi = parts.x.min(0), parts.x.max(0)

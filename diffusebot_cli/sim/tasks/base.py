@@ -66,6 +66,8 @@ class Episode:
     info: dict[str, Any] = field(default_factory=dict)
     # particles n_robot..2 n_robot mirror the designed ones through this x plane (gripping's finger)
     mirror_x: float | None = None
+    # (N, 3 + A) material of the last run that was given one (its mass column weights ``com``)
+    material: torch.Tensor | None = None
 
     def initial_positions(self, designed: torch.Tensor) -> torch.Tensor:
         """(N, 3) scene-frame start of every particle, with the designed robot at ``designed``
@@ -78,6 +80,20 @@ class Episode:
             flip = torch.tensor([-1.0, 1.0, 1.0], dtype=dtype)
             parts.append(placed * flip + torch.tensor([2 * self.mirror_x, 0.0, 0.0], dtype=dtype))
         return torch.cat(parts + [rest[len(parts) * self.n_robot :]])
+
+    def material_scaled(self, ratio: torch.Tensor) -> torch.Tensor:
+        """(N, 3 + A) material (mass, mu, lambda, actuator-group weights) with the designed robot's
+        rows, and their mirror's, multiplied by ``ratio`` (n_robot,): all four scale with a
+        particle's fill, so ``ratio = fill / fill.detach()`` carries d/dfill at unchanged values."""
+        p, n = self.sim.particles, self.n_robot
+        weights = np.zeros((p.n, p.n_actuators))
+        on = p.actuator >= 0
+        weights[np.flatnonzero(on), p.actuator[on]] = 1.0
+        base = torch.from_numpy(np.concatenate([p.mass[:, None], p.mu[:, None], p.lam[:, None], weights], axis=1))
+        ratio = ratio.to(base.dtype)
+        copies = 2 if self.mirror_x is not None else 1
+        scale = torch.cat([ratio] * copies + [torch.ones(p.n - copies * n, dtype=base.dtype)])
+        return base * scale[:, None]
 
     def run(
         self,
@@ -97,6 +113,7 @@ class Episode:
         if ctrl is not None:
             p = self.sim.particles
             ctrl.bind(p.actuator, p.body)
+        self.material = material
         return rollout(self.sim, ctrl, self.frames if frames is None else frames, x0=x0, v0=v0, on_frame=on_frame,
                        material=material)
 
@@ -112,6 +129,11 @@ class Task:
 
     def build(self, robot: RobotSpec, recipe: Any, arch: str = "auto", frames: int | None = None) -> Episode:
         raise NotImplementedError
+
+    def placement(self, robot: RobotSpec, recipe: Any) -> np.ndarray:
+        """Workspace -> scene translation of the designed robot, a function of its
+        :func:`solid_bounds` (so of the fill of the particles on them)."""
+        return on_ground(robot, recipe, x_center=0.0)
 
     def metric(self, traj: Trajectory, ep: Episode) -> float:
         raise NotImplementedError
@@ -192,6 +214,28 @@ def solid_bounds(robot: RobotSpec, spacing: float) -> tuple[np.ndarray, np.ndarr
     return (robot.positions - reach).min(0), (robot.positions + reach).max(0)
 
 
+def placement_jacobian(task: Task, robot: RobotSpec, recipe: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The particles whose fill sets the task's placement and d placement / d fill for each.
+
+    Placement is piecewise affine in :func:`solid_bounds`, which moves only with the particles that
+    attain a bound, so a one-sided difference on those few particles is its derivative. Returns
+    ``(index (k,), jacobian (k, 3))``. Held constant, this term of the design gradient was twice the
+    size of the rest, and of the opposite sign, on a crawling sample (docs/RESULTS.md).
+    """
+    h = spacing_of(recipe)
+    reach = (robot.fill[:, None] - 0.5) * h
+    index = np.unique(np.concatenate([(robot.positions - reach).argmin(0), (robot.positions + reach).argmax(0)]))
+    base = task.placement(robot, recipe)
+    jacobian = np.zeros((len(index), 3))
+    for row, j in enumerate(index):
+        step = -1e-6 if robot.fill[j] > 0.5 else 1e-6  # stays inside (0, 1]
+        fill = robot.fill.copy()
+        fill[j] += step
+        moved = RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness, fill)
+        jacobian[row] = (task.placement(moved, recipe) - base) / step
+    return index, jacobian
+
+
 def on_ground(robot: RobotSpec, recipe: Any, x_center: float, z_center: float = 0.0) -> np.ndarray:
     """Offset that puts the robot's solid on the ground, centred at (x, z): full particles at the
     bottom rest half a spacing above the ground."""
@@ -206,7 +250,10 @@ def default_controller(robot: RobotSpec, recipe: Any, frames: int) -> Controller
 def com(x: torch.Tensor, ep: Episode, mask: np.ndarray) -> torch.Tensor:
     """Centre of mass of the masked particles of ``ep``'s simulation, (..., 3)."""
     idx = np.flatnonzero(mask)
-    mass = torch.as_tensor(ep.sim.particles.mass[idx], dtype=x.dtype)
+    if ep.material is not None:  # differentiable in the designed fill
+        mass = ep.material[:, 0].index_select(0, torch.from_numpy(idx)).to(x.dtype)
+    else:
+        mass = torch.as_tensor(ep.sim.particles.mass[idx], dtype=x.dtype)
     return (x.index_select(-2, torch.from_numpy(idx)) * mass[:, None]).sum(-2) / mass.sum()
 
 

@@ -13,7 +13,6 @@ from diffusebot_cli.sim.tasks.base import (
     default_controller,
     frame_positions,
     make_scene,
-    on_ground,
     robot_particles,
     sim_for,
 )
@@ -26,7 +25,7 @@ class Crawling(Task):
 
     def build(self, robot: RobotSpec, recipe, arch: str = "auto", frames: int | None = None) -> Episode:
         frames = recipe.sim.frames if frames is None else frames
-        offset = on_ground(robot, recipe, x_center=0.0)
+        offset = self.placement(robot, recipe)
         parts = robot_particles(robot, recipe, offset)
         lo, hi = parts.x.min(0), parts.x.max(0)
         scene = make_scene(recipe, lo - [TRAVEL, 0, 0.01], hi + [TRAVEL, 0.03, 0.01])

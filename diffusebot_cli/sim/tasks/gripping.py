@@ -54,6 +54,9 @@ def finger_offset(robot: RobotSpec, setup, spacing: float) -> np.ndarray:
 class Gripping(Task):
     name = "gripping"
 
+    def placement(self, robot: RobotSpec, recipe) -> np.ndarray:
+        return finger_offset(robot, recipe.setup, spacing_of(recipe))
+
     def build(self, robot: RobotSpec, recipe, arch: str = "auto", frames: int | None = None) -> Episode:
         frames = recipe.sim.frames if frames is None else frames
         st = recipe.setup
@@ -62,7 +65,7 @@ class Gripping(Task):
         cube_c = np.array([0.0, size[1] / 2 + 0.5 * h, 0.0])
         # left finger: its outer group has the smaller x, so order ascending -> 0 outer, 1 inner
         robot = order_groups_by(robot, 0, descending=False)
-        offset = finger_offset(robot, st, h)
+        offset = self.placement(robot, recipe)
         left = robot_particles(robot, recipe, offset)
         top = left.x[:, 1].max()
         left.glued = left.x[:, 1] > top - 1.5 * h  # the topmost layer of the finger is clamped to the base

@@ -16,7 +16,6 @@ from diffusebot_cli.sim.tasks.base import (
     default_controller,
     frame_positions,
     make_scene,
-    on_ground,
     order_groups_by,
     robot_particles,
     sim_for,
@@ -30,7 +29,7 @@ class Hurdling(Task):
         frames = recipe.sim.frames if frames is None else frames
         st = recipe.setup
         robot = order_groups_by(robot, 0, descending=True)  # first value: the group nearer the obstacle
-        offset = on_ground(robot, recipe, x_center=0.0)
+        offset = self.placement(robot, recipe)
         parts = robot_particles(robot, recipe, offset)
         lo, hi = parts.x.min(0), parts.x.max(0)
         size = np.asarray(st.obstacle_size, float)

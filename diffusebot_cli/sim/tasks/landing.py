@@ -29,17 +29,23 @@ from diffusebot_cli.sim.tasks.base import (
 class Landing(Task):
     name = "landing"
 
+    def placement(self, robot: RobotSpec, recipe) -> np.ndarray:
+        """The solid's centre at the target's top plus ``robot_offset``, lifted until it clears the
+        target by half a spacing."""
+        height = float(recipe.setup.target_size[1])
+        lo, hi = solid_bounds(robot, spacing_of(recipe))
+        offset = np.array([0.0, height, 0.0]) + np.asarray(recipe.setup.robot_offset, float) - (lo + hi) / 2
+        offset[1] = max(offset[1], height + 0.5 * spacing_of(recipe) - lo[1])
+        return offset
+
     def build(self, robot: RobotSpec, recipe, arch: str = "auto", frames: int | None = None) -> Episode:
         frames = recipe.sim.frames if frames is None else frames
         st = recipe.setup
         size = np.asarray(st.target_size, float)
         target_top = np.array([0.0, size[1], 0.0])
         target = Box((0.0, size[1] / 2, 0.0), tuple(size / 2))
-        lo, hi = solid_bounds(robot, spacing_of(recipe))
         want = target_top + np.asarray(st.robot_offset, float)
-        offset = want - (lo + hi) / 2
-        # never start inside the target: lift until the solid clears its top by half a spacing
-        offset[1] = max(offset[1], size[1] + 0.5 * spacing_of(recipe) - lo[1])
+        offset = self.placement(robot, recipe)
         parts = robot_particles(robot, recipe, offset)
         v = np.asarray(st.initial_velocity, float).copy()
         v[0] = abs(v[0]) * np.sign(target_top[0] - want[0]) if want[0] != target_top[0] else v[0]

@@ -19,7 +19,6 @@ from diffusebot_cli.sim.tasks.base import (
     default_controller,
     frame_positions,
     make_scene,
-    on_ground,
     order_groups_by,
     robot_particles,
     sim_for,
@@ -34,7 +33,7 @@ class MovingBox(Task):
         frames = recipe.sim.frames if frames is None else frames
         st = recipe.setup
         robot = order_groups_by(robot, 1, descending=False)  # channel 0: the lower group
-        offset = on_ground(robot, recipe, x_center=0.0)
+        offset = self.placement(robot, recipe)
         body = robot_particles(robot, recipe, offset)
         lo, hi = body.x.min(0), body.x.max(0)
         size = np.asarray(st.object_size, float)
