@@ -210,6 +210,10 @@ def generate_command(
     precision: Annotated[
         str, typer.Option("--precision", help="bf16 (network under bfloat16 autocast, 2.4x faster here) or fp32")
     ] = "bf16",
+    device: Annotated[
+        str, typer.Option("--device", help="cpu, cuda, cuda:N or auto (CUDA when there is a GPU); the same seed gives the "
+                          "same samples up to float rounding on any device")
+    ] = "cpu",
 ) -> None:
     """Sample surface point clouds from the diffusion prior."""
     from diffusebot_cli.prior.generate import generate_samples, write_generated
@@ -238,6 +242,7 @@ def generate_command(
             n_points=points,
             on_step=bar.advance,
             precision=precision,
+            device=device,
         )
     path = write_generated(result, output, seed=seed, ply_dir=ply, png=png)
     console.status(
@@ -254,12 +259,18 @@ def train_prior_command(
     resume: Annotated[bool, typer.Option("--resume", help="continue from the run folder's checkpoint")] = False,
     force: Annotated[bool, typer.Option("--force", help="start over, replacing the run in the folder")] = False,
     ship: Annotated[bool, typer.Option("--ship", help="install the EMA weights as the package's prior")] = False,
+    device: Annotated[
+        str | None, typer.Option("--device", help="auto (CUDA when there is a GPU), cpu, cuda or cuda:N; default: the "
+                                 "recipe's device")
+    ] = None,
 ) -> None:
     """Train the point-cloud prior on the procedural shape corpus (checkpoints, EMA, sample sheets)."""
     from diffusebot_cli.prior.train import load_train_config, train_prior
     from diffusebot_cli.prior.weights import ship as ship_weights
 
     cfg = load_train_config(recipe, profile, sets or ())
+    if device is not None:
+        cfg.device = device
     check_output(output, "-o", folder=True)
     with console.progress("training prior", total=cfg.max_steps) as bar:
         done = [0]

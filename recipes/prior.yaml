@@ -15,6 +15,7 @@ train:
   cond_drop: 0.1
   grad_clip: 1.0
   bf16: true
+  device: auto  # CUDA when there is a GPU (--device cpu keeps a GPU machine's run on its CPU)
   threads: 1
   seed: 0
 profiles:

@@ -10,6 +10,7 @@ import numpy as np
 import torch
 
 from ..errors import DiffusebotError
+from .device import resolve_device
 from .sampler import sample
 from .text import check_text, embed_prompts
 from .weights import load_prior
@@ -84,6 +85,7 @@ def generate_samples(
     n_points: int | None = None,
     on_step=None,
     precision: str = "fp32",
+    device: str = "cpu",
 ) -> Generated:
     """Draw ``n`` samples.  Exactly one of ``prompt``, ``embedding`` (file) or ``task`` (a shipped
     task embedding) is the primary condition, guided with scale ``guidance`` (Eq. 3); ``feedback``
@@ -103,7 +105,9 @@ def generate_samples(
         raise DiffusebotError(f"--steps must be in 1..1024, got {steps}")
     if precision not in ("fp32", "bf16"):
         raise DiffusebotError(f"--precision must be fp32 or bf16, got '{precision}'")
+    where = resolve_device(device, "--device")
     model, meta = load_prior(weights)
+    model.to(where)
     dim = model.config.cond_dim
     parents: list[Path] = []
     if prompt is not None:
@@ -130,7 +134,7 @@ def generate_samples(
     attrs = {"prompt": prompt or "", "model": name, "encoder": meta["encoder"], "sampler": method,
              "steps": steps, "precision": precision, "guidance": float(guidance), "feedback": feedback or "",
              "feedback_scale": float(feedback_scale), "task": task or ""}
-    return Generated(res.x0.numpy().astype(np.float32), cond.astype(np.float32), attrs, parents)
+    return Generated(res.x0.cpu().numpy().astype(np.float32), cond.astype(np.float32), attrs, parents)
 
 
 def write_generated(g: Generated, output: Path, *, seed: int, ply_dir: Path | None = None,

@@ -108,9 +108,9 @@ def sample(
         scales.append(s)
     if n is None:
         n = next((c.shape[0] for c in conds if c.dim() == 2), 1)
-    guided = GuidedDenoiser(model, conds, scales)
-    p = n_points or cfg.n_ctx
     device = next(model.parameters()).device
+    guided = GuidedDenoiser(model, [c.to(device) for c in conds], scales)
+    p = n_points or cfg.n_ctx
 
     def denoise(x_t: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
         with torch.autocast(device.type, dtype=torch.bfloat16, enabled=precision == "bf16"):
@@ -118,7 +118,7 @@ def sample(
 
     x = torch.randn((n, p, cfg.input_channels), generator=generator).to(device)
     for k in reversed(range(sched.T)):
-        kk = torch.full((n,), k, dtype=torch.long)
+        kk = torch.full((n,), k, dtype=torch.long, device=device)
         t_model = sched.model_t(kk)
         with torch.no_grad():
             eps = denoise(x, t_model)

@@ -20,6 +20,7 @@ import yaml
 
 from ..errors import DiffusebotError
 from ..recipes import RecipeError, _apply_override, _build, _merge
+from .device import resolve_device
 from .schedule import Schedule
 from .transformer import PointDiffusionTransformer, TransformerConfig
 
@@ -57,6 +58,7 @@ class TrainConfig:
     cond_drop: float = 0.1
     grad_clip: float = 1.0
     bf16: bool = True
+    device: str = "auto"  # auto (CUDA when there is a GPU), cpu, cuda or cuda:N
     threads: int = 1
     seed: int = 0
     log_every: int = 25
@@ -152,6 +154,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     if (out_dir / "checkpoint.pt").exists() and not (resume or force):
         raise DiffusebotError(f"{out_dir}: holds a training run already; pass --resume to continue it or --force to "
                               f"start it over")
+    device = resolve_device(cfg.device, "--device")
     torch.set_num_threads(cfg.threads)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sheets").mkdir(exist_ok=True)
@@ -167,13 +170,13 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         uniq_emb = embed_prompts(uniq)
         np.savez(emb_path, captions=np.asarray(uniq), embeddings=uniq_emb)
     lookup = {c: i for i, c in enumerate(uniq)}
-    cond_all = torch.from_numpy(uniq_emb[[lookup[c] for c in captions]])
+    cond_all = torch.from_numpy(uniq_emb[[lookup[c] for c in captions]]).to(device)
     sheet_cond = torch.from_numpy(embed_prompts(cfg.sheet_prompts))
-    points_all = torch.from_numpy(data["points"])
+    points_all = torch.from_numpy(data["points"]).to(device)
 
     torch.manual_seed(cfg.seed)
     mcfg = model_config(cfg, cond_all.shape[1])
-    model = PointDiffusionTransformer(mcfg)
+    model = PointDiffusionTransformer(mcfg).to(device)
     ema = EMA(model, cfg.ema_decay)
     opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     schedule = Schedule.cosine()
@@ -183,14 +186,14 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     if resume:
         if not ckpt_path.exists():
             raise DiffusebotError(f"{ckpt_path}: no checkpoint to resume from")
-        ck = torch.load(ckpt_path, weights_only=False)
+        ck = torch.load(ckpt_path, weights_only=False, map_location=device)
         model.load_state_dict(ck["model"])
         ema.model.load_state_dict(ck["ema"])
         opt.load_state_dict(ck["opt"])
         gen.set_state(ck["gen"])
         step, elapsed = ck["step"], ck["elapsed"]
         log(f"resumed at step {step} ({elapsed / 60:.1f} min trained)")
-    log(f"model: {sum(p.numel() for p in model.parameters()) / 1e6:.2f}M parameters, {mcfg}")
+    log(f"model: {sum(p.numel() for p in model.parameters()) / 1e6:.2f}M parameters on {device}, {mcfg}")
 
     def save(final: bool = False) -> Path:
         torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "opt": opt.state_dict(),
@@ -199,7 +202,8 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         ckpt_path.with_suffix(".tmp").replace(ckpt_path)
         meta = {"name": "diffusebot-prior", "model": mcfg.to_dict(), "encoder": "all-MiniLM-L6-v2",
                 "sample_points": cfg.sample_points, "step": step,
-                "train_minutes": round(elapsed / 60, 1), "final": final, "train": asdict(cfg)}
+                "train_minutes": round(elapsed / 60, 1), "final": final, "device": str(device),
+                "train": asdict(cfg)}
         return save_weights(out_dir / "ema.safetensors", ema.model.state_dict(), meta)
 
     n = len(points_all)
@@ -213,14 +217,16 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         lr = _lr_at(cfg, step, elapsed)
         for g in opt.param_groups:
             g["lr"] = lr
+        # every random draw comes from one CPU generator, so a run sees the same batches on any device
         idx = torch.randint(0, n, (cfg.batch_size,), generator=gen)
         # a fresh random subset of each shape's stored points every step (a cheap augmentation)
         sub = torch.argsort(torch.rand(cfg.batch_size, points_all.shape[1], generator=gen), dim=1)[:, : cfg.points]
-        x0 = torch.gather(points_all[idx], 1, sub[..., None].expand(-1, -1, 3))
-        cond = cond_all[idx] * (torch.rand(cfg.batch_size, 1, generator=gen) >= cfg.cond_drop)
-        t = torch.randint(0, schedule.T, (cfg.batch_size,), generator=gen)
-        noise = torch.randn(x0.shape, generator=gen)
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=cfg.bf16):
+        x0 = torch.gather(points_all[idx.to(device)], 1, sub[..., None].expand(-1, -1, 3).to(device))
+        keep = torch.rand(cfg.batch_size, 1, generator=gen) >= cfg.cond_drop
+        cond = cond_all[idx.to(device)] * keep.to(device)
+        t = torch.randint(0, schedule.T, (cfg.batch_size,), generator=gen).to(device)
+        noise = torch.randn(x0.shape, generator=gen).to(device)
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
             loss = denoising_loss(model, x0, cond, t, noise, schedule)
         opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -245,7 +251,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         if cfg.sheet_every and step % cfg.sheet_every == 0:
             g2 = torch.Generator().manual_seed(0)
             pts = sample(ema.model, sheet_cond, steps=128, method="ddpm", guidance=3.0, generator=g2, n_points=cfg.points).x0
-            save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.numpy(), cfg.sheet_prompts)
+            save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.cpu().numpy(), cfg.sheet_prompts)
     elapsed = time.time() - t_start
     path = save(final=step >= cfg.max_steps)
     log(f"done: step {step}, {elapsed / 60:.1f} min; EMA weights at {path}")

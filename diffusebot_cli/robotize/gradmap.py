@@ -89,9 +89,12 @@ def _dpsr(res: int, sigma: float) -> DPSR:
 
 
 def _fitted_normalisation(x0_hat: torch.Tensor, robot) -> tuple[torch.Tensor, torch.Tensor]:
-    """Centre and scale of the bounding box of the core points (as ``fit_to_workspace``), in torch."""
+    """Centre and scale of the bounding box of the core points (as ``fit_to_workspace``), in torch.
+
+    amin/amax share the gradient among tied extremes: the sampler clips x0 to [-1, 1], so a final
+    sample often has several points on one face, and moving only one of them inward moves no face."""
     core = x0_hat[torch.from_numpy(np.asarray(robot.core_mask, bool))]
-    lo, hi = core.min(0).values, core.max(0).values
+    lo, hi = core.amin(0), core.amax(0)
     workspace = torch.as_tensor(np.asarray(robot.workspace, np.float64), dtype=x0_hat.dtype)
     return (lo + hi) / 2, (workspace / (hi - lo)).min()
 

@@ -29,6 +29,26 @@ def test_quick_run_checkpoints_resumes_and_loads(tmp_path):
     assert out.shape == (2, cfg.sample_points, 3)
 
 
+def test_resume_is_bit_exact(tmp_path):
+    # 12 steps in one run and 6 + 6 across a resume: the same model, EMA, optimiser state and stream
+    # (a constant learning rate after warm-up, since the cosine's length is max_steps)
+    cfg = load_train_config(RECIPE, "quick", ["max_steps=12", "corpus.per_family=2", "checkpoint_every=6",
+                                              "device=cpu", "min_lr_frac=1.0"])
+    train_prior(cfg, tmp_path / "straight", log=lambda m: None)
+    cfg.max_steps = 6
+    train_prior(cfg, tmp_path / "split", log=lambda m: None)
+    cfg.max_steps = 12
+    train_prior(cfg, tmp_path / "split", resume=True, log=lambda m: None)
+    a, b = (torch.load(tmp_path / d / "checkpoint.pt", weights_only=False) for d in ("straight", "split"))
+    assert a["step"] == b["step"] == 12 and torch.equal(a["gen"], b["gen"])
+    for part in ("model", "ema"):
+        for name, value in a[part].items():
+            assert torch.equal(value, b[part][name]), (part, name)
+    for key, state in a["opt"]["state"].items():
+        for name, value in state.items():
+            assert torch.equal(torch.as_tensor(value), torch.as_tensor(b["opt"]["state"][key][name])), (key, name)
+
+
 def test_recipe_refuses_unknown_keys_and_profiles():
     with pytest.raises(RecipeError, match="unknown recipe key 'model.depth'"):
         load_train_config(RECIPE, "quick", ["model.depth=3"])
