@@ -1,0 +1,79 @@
+"""Pinned numbers (diffusers-style): a seeded sample, one robotize, a short rollout's score and design
+gradient, one Eq. 5 loss and gradient, one Langevin step. A change of behaviour anywhere in the
+chain changes one of them; a refactor must leave them as they are. Update a value only with a
+change that means to alter it, and say so in its commit."""
+
+import numpy as np
+import pytest
+import torch
+
+from diffusebot_cli.design.codesign import _DesignStepper
+from diffusebot_cli.design.objective import TaskObjective
+from diffusebot_cli.prior.sampler import sample
+from diffusebot_cli.prior.train import denoising_loss
+from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.robotize.gradmap import fill_from_sample, solid_from_sample
+from diffusebot_cli.robotize.points import robotize_points
+from diffusebot_cli.robotize.primitives import primitive_mesh
+from diffusebot_cli.robotize.synthetic import noisy_sample
+
+
+@pytest.fixture(scope="module")
+def prior():
+    return load_prior(None)[0]
+
+
+@pytest.fixture(scope="module")
+def quadruped():
+    recipe = load_recipe("crawling", "quick", ["sim.frames=5"])
+    points = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=0)
+    return recipe, points, robotize_points(points, recipe)
+
+
+def test_seeded_sample(prior):
+    x0 = sample(prior, torch.zeros(384), n=1, steps=8, precision="fp32", generator=torch.Generator().manual_seed(0),
+                n_points=64).x0
+    assert float(x0.sum()) == pytest.approx(9.888200, rel=1e-4)
+    assert float(x0.abs().mean()) == pytest.approx(0.3568403, rel=1e-4)
+    np.testing.assert_allclose(x0[0, 0].numpy(), [-0.0746329, 0.0472727, 0.2596942], rtol=1e-3, atol=1e-5)
+
+
+def test_robotize(quadruped):
+    _, _, robot = quadruped
+    assert len(robot.positions) == 3112
+    assert float(robot.fill.sum()) == pytest.approx(2576.587, rel=1e-5)
+    np.testing.assert_allclose(robot.positions.astype(np.float64).mean(0), [1.462e-4, 7.0292e-3, 6.748e-5], rtol=1e-3, atol=1e-7)
+    assert np.bincount(robot.actuator).tolist() == [768, 787, 788, 769]
+
+
+def test_rollout_score_and_design_gradient(quadruped):
+    recipe, points, robot = quadruped
+    objective = TaskObjective(recipe, arch="cpu")
+    x = torch.tensor(points, dtype=torch.float32, requires_grad=True)
+    loss, score = objective(robot, solid_from_sample(x, robot), fill_from_sample(x, robot))
+    loss.backward()
+    assert score == pytest.approx(4.51312e-05, rel=1e-3)
+    assert float(x.grad.abs().sum()) == pytest.approx(0.0335146, rel=1e-3)
+
+
+def test_eq5_loss_and_gradient(prior, quadruped):
+    _, points, _ = quadruped
+    c = torch.zeros(384, requires_grad=True)
+    batch = torch.from_numpy(points[:64].astype(np.float32))[None].repeat(2, 1, 1)
+    noise = torch.randn(batch.shape, generator=torch.Generator().manual_seed(0))
+    loss = denoising_loss(prior, batch, c.expand(2, -1) + 0.1, torch.tensor([100, 400]), noise)
+    loss.backward()
+    assert float(loss) == pytest.approx(0.4980949, rel=1e-4)
+    assert float(c.grad.norm()) == pytest.approx(0.2300199, rel=1e-3)
+
+
+def test_langevin_step(quadruped):
+    recipe, _, _ = quadruped
+    stepper = _DesignStepper(load_recipe("crawling", "quick").codesign, TaskObjective(recipe, arch="cpu"), None, 20.0,
+                             torch.Generator().manual_seed(0))
+    x_t, eps, grad = (torch.randn(64, 3, generator=torch.Generator().manual_seed(s)) for s in (1, 2, 3))
+    new, score_rms, physics_rms = stepper.langevin(x_t, eps, 0.8, 0.01, grad)
+    assert float(new.sum()) == pytest.approx(3.610441, rel=1e-4)
+    assert score_rms == pytest.approx(2.131044, rel=1e-5)
+    assert physics_rms == pytest.approx(9.530318, rel=1e-5)
