@@ -19,10 +19,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.design.codesign import GRADIENTS, codesign_for_task
+from diffusebot_cli.design.codesign import GRADIENTS
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.codesign import codesign_for_task
 
 
 def main() -> None:

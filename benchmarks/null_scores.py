@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.design.paper_tables import TableRun
 from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.runs.paper_tables import TableRun
 
 
 def main() -> None:

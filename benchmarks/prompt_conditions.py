@@ -18,10 +18,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.design.paper_tables import MANUAL_TEXT, TableRun
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.text import embed_prompts
+from diffusebot_cli.runs.paper_tables import MANUAL_TEXT, TableRun
 
 PROMPTS = (
     "a quadruped with four short thick legs",

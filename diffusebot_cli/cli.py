@@ -369,7 +369,7 @@ def codesign_command(
     sets: SetOpt = None,
 ) -> None:
     """Diffusion as co-design (Algorithm 2): sample a robot with simulator gradients in the loop."""
-    from diffusebot_cli.design.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
+    from diffusebot_cli.runs.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
 
     overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     condition_file = None if embedding in (None, "null") else Path(embedding)
@@ -459,8 +459,8 @@ def table_command(
     ray: RayOpt = False,
 ) -> None:
     """Measure the paper's Tables 1, 2 and 5 and write them as Markdown, CSV and PNG."""
-    from diffusebot_cli.design.paper_tables import TableRun, run_tables
     from diffusebot_cli.recipes import recipe_path
+    from diffusebot_cli.runs.paper_tables import TableRun, run_tables
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     for task in task_list:

@@ -49,7 +49,7 @@ def weights_hash(weights: str | Path | None) -> str:
 
 
 # the packages whose source decides a score: sampling, robotizing, simulation, the design loops
-_SCORING_SOURCE = ("prior", "robotize", "sim", "design", "shapes", "recipes.py")
+_SCORING_SOURCE = ("prior", "robotize", "sim", "design", "runs", "shapes", "recipes.py")
 
 
 @functools.cache

@@ -1,6 +1,9 @@
 """The design loops' view of the simulator on a real (short) crawling episode."""
 
-import copy
+import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -11,6 +14,8 @@ from diffusebot_cli.design.objective import TaskObjective, evaluator_factory
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.gradmap import solid_from_sample
 from diffusebot_cli.robotize.points import robotize_points
+
+from ..conftest import REPO
 
 SHORT = ["sim.frames=4"]
 
@@ -42,33 +47,13 @@ def test_objective_gradient_reaches_the_sample_and_the_controller():
     assert any(g.abs().sum() > 0 for g in grads)
 
 
-def fill_loss_and_gradient(task, direction_seed=0, frames=6):
-    """The loss gradient w.r.t. the particles' fill along a random direction, and the central finite
-    difference of the loss of robots rebuilt with the moved fill (placement recomputed), float64."""
-    recipe = load_recipe(task, "quick", [f"sim.frames={frames}", "sim.dtype=float64"])
-    objective = TaskObjective(recipe, arch="cpu")
-    robot = robotize_points(box_cloud(), recipe)
-    fill = torch.tensor(robot.fill, dtype=torch.float64, requires_grad=True)
-    loss, _ = objective(robot, torch.as_tensor(robot.positions, dtype=torch.float64), fill)
-    loss.backward()
-    rng = np.random.default_rng(direction_seed)
-    part = (robot.fill > 0.05) & (robot.fill < 0.95)
-    direction = np.where(part, rng.standard_normal(len(robot.fill)), 0.0)
-    h = 1e-5
 
-    def at(step):
-        moved = copy.copy(robot)
-        moved.fill = (robot.fill.astype(np.float64) + step * direction).astype(np.float64)
-        episode, traj = objective.rollout(moved)
-        return float(objective.task.loss(traj, episode).detach())
-
-    return float(fill.grad.numpy() @ direction), (at(h) - at(-h)) / (2 * h)
-
-
-@pytest.mark.parametrize("task", ["crawling", "landing"])
-def test_fill_gradient_matches_rebuilt_robots(task):
-    # the fill changes the particles' mass, moduli and muscle and, through the solid's bounds, where
-    # the task places the robot: without the placement term crawling's gradient had the wrong sign
-    predicted, finite = fill_loss_and_gradient(task)
-    assert predicted != 0
-    assert finite == pytest.approx(predicted, rel=0.02, abs=1e-9)
+def test_fill_gradient_matches_rebuilt_robots():
+    # float64 needs its own process (Taichi picks its float type once): tests/design/f64_fill_check.py
+    env = dict(os.environ, PYTHONPATH=str(REPO))
+    proc = subprocess.run([sys.executable, "-m", "tests.design.f64_fill_check"], cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    for task, (predicted, finite) in json.loads(proc.stdout.strip().splitlines()[-1]).items():
+        assert predicted != 0, task
+        assert finite == pytest.approx(predicted, rel=0.02, abs=1e-9), task

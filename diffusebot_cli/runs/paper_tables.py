@@ -1,4 +1,4 @@
-"""The paper's Tables 1, 2 and 5 as :class:`~diffusebot_cli.design.table.TableSpec` rows.
+"""The paper's Tables 1, 2 and 5 as :class:`~diffusebot_cli.runs.table.TableSpec` rows.
 
 Every row draws the same seeds (``seed + i`` for sample i, one sample per seed), so a sample of the
 "embedding optimisation" row and of the "+ co-design" row start from the same x_T, as the paper's
@@ -20,11 +20,11 @@ import torch
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.cache_key import code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
-from diffusebot_cli.design.codesign import codesign_for_task
+from diffusebot_cli.runs.codesign import codesign_for_task
 from diffusebot_cli.design.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
 from diffusebot_cli.design.evaluate import evaluate_all
 from diffusebot_cli.design.objective import evaluator_factory
-from diffusebot_cli.design.table import Row, TableSpec
+from diffusebot_cli.runs.table import Row, TableSpec
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
@@ -238,7 +238,7 @@ def run_tables(
 ) -> dict[str, dict[str, Path]]:
     """Compute and write the requested tables (``1``, ``2``, ``5``) into the run folder, each
     restricted to ``rows`` (method labels) when given."""
-    from diffusebot_cli.design.table import write_table
+    from diffusebot_cli.runs.table import write_table
     from diffusebot_cli.errors import DiffusebotError
 
     builders = {"1": lambda: table1(run, tasks), "2": lambda: table2(run, tasks), "5": lambda: table5(run)}
