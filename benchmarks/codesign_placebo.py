@@ -34,6 +34,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("--modes", default=",".join(GRADIENTS), help="gradient modes to run, of true,flipped,random")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
@@ -44,7 +45,7 @@ def main() -> None:
     cond = np.load(task_embedding_path(args.task))
     scores, wall, terms = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        for mode in GRADIENTS:
+        for mode in args.modes.split(","):
             start = time.perf_counter()
             _, outcomes = codesign_for_task(recipe, Path(tmp) / f"{mode}.h5", cond=cond, n=args.n, seed=args.seed,
                                             workers=args.workers, gradient=mode)
@@ -56,14 +57,15 @@ def main() -> None:
             print(f"{mode}: mean {np.mean(scores[mode]):.5f} ± {np.std(scores[mode], ddof=1):.5f} ({wall[mode]:.0f} s); "
                   f"RMS score term {terms[mode]['score_term']:.3g}, physics term {terms[mode]['physics_term']:.3g}, "
                   f"controller change per co-design step {terms[mode]['control_change']:.3g}", flush=True)
-    pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
-             for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))}
+            pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
+                     for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))
+                     if a in scores and b in scores}
+            result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
+                      "scores": scores, "wall_s": wall, "terms": terms, "pairs": pairs}
+            if args.output:  # after every mode, so a run stopped part-way keeps what it measured
+                args.output.write_text(json.dumps(result, indent=1))
     for name, r in pairs.items():
         print(f"{name}: {describe(r)}")
-    result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
-              "scores": scores, "wall_s": wall, "terms": terms, "pairs": pairs}
-    if args.output:
-        args.output.write_text(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":
