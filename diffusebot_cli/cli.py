@@ -395,7 +395,7 @@ def codesign_command(
         if evolution_png is not None:
             save_evolution_strip(best, stage(evolution_png), best.robot.source_points)
         if video is not None:
-            from diffusebot_cli.sim.render import render_design_video
+            from diffusebot_cli.sim.simulate import render_design_video
 
             render_design_video(design, stage(video))
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)

@@ -9,3 +9,40 @@ def test_stages_import_downward_only(monkeypatch):
     cli = pytest.importorskip("importlinter.cli", reason="import-linter is a dev dependency: pip install -e .[dev]")
     monkeypatch.chdir(REPO)
     assert cli.lint_imports(no_cache=True) == 0  # 0: every contract kept (the report is printed above)
+
+
+def _graph():
+    grimp = pytest.importorskip("grimp", reason="grimp comes with import-linter: pip install -e .[dev]")
+    return grimp.build_graph("diffusebot_cli", "rich", "typer", "matplotlib")
+
+
+def test_no_import_cycles():
+    # grimp sees imports inside functions too, so a circle hidden by a lazy import counts
+    graph = _graph()
+    cycles = sorted({tuple(sorted((a, b))) for a in graph.modules if a.startswith("diffusebot_cli")
+                     for b in graph.find_modules_directly_imported_by(a)
+                     if graph.chain_exists(importer=b, imported=a)})
+    assert cycles == []
+
+
+# stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move");
+# the list may only shrink
+STILL_TO_MOVE = {
+    "diffusebot_cli.design.embed_opt",
+    "diffusebot_cli.design.evaluate",
+    "diffusebot_cli.export.api",
+    "diffusebot_cli.export.lattice",
+    "diffusebot_cli.prior.evaluate",
+    "diffusebot_cli.prior.sheet",
+    "diffusebot_cli.robotize.api",
+    "diffusebot_cli.robotize.picture",
+}
+
+
+def test_stage_modules_do_not_print_or_draw():
+    graph = _graph()
+    stages = tuple(f"diffusebot_cli.{s}." for s in ("prior", "robotize", "sim", "design", "export", "shapes"))
+    offenders = {m for m in graph.modules if m.startswith(stages)
+                 and any(b.split(".")[0] in ("rich", "typer", "matplotlib") or b == "diffusebot_cli.console"
+                         for b in graph.find_modules_directly_imported_by(m))}
+    assert offenders == STILL_TO_MOVE

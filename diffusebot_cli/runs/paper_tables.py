@@ -20,15 +20,15 @@ import torch
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.cache_key import code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
-from diffusebot_cli.runs.codesign import codesign_for_task
 from diffusebot_cli.design.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
 from diffusebot_cli.design.evaluate import evaluate_all
 from diffusebot_cli.design.objective import evaluator_factory
-from diffusebot_cli.runs.table import Row, TableSpec
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import Recipe, load_recipe
+from diffusebot_cli.runs.codesign import codesign_for_task
+from diffusebot_cli.runs.table import Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)
 MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
@@ -238,8 +238,8 @@ def run_tables(
 ) -> dict[str, dict[str, Path]]:
     """Compute and write the requested tables (``1``, ``2``, ``5``) into the run folder, each
     restricted to ``rows`` (method labels) when given."""
-    from diffusebot_cli.runs.table import write_table
     from diffusebot_cli.errors import DiffusebotError
+    from diffusebot_cli.runs.table import write_table
 
     builders = {"1": lambda: table1(run, tasks), "2": lambda: table2(run, tasks), "5": lambda: table5(run)}
     unknown = [t for t in tables if t not in builders]

@@ -204,11 +204,3 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
     finally:  # interrupted or failed: no half-written video left behind
         tmp.unlink(missing_ok=True)
     return path
-
-
-def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
-    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
-    (``frames`` defaults to the recipe's)."""
-    from diffusebot_cli.sim.simulate import renderer_for, simulate_artifact
-
-    return write_video(video, renderer_for(simulate_artifact(design, arch=arch, frames=frames)).frames())

@@ -18,6 +18,7 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
 from diffusebot_cli.sim.mpm import MAX_GROUPS, Trajectory
+from diffusebot_cli.sim.render import RolloutRenderer, write_video
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
 
@@ -162,10 +163,14 @@ def write_rollout(path: str | Path, res: SimResult, recipe: Recipe, parents: tup
 
 def renderer_for(res: SimResult, size: tuple[int, int] = (640, 400)):
     """A ``RolloutRenderer`` for a simulation result."""
-    from diffusebot_cli.sim.render import RolloutRenderer
-
     pos, act = _frames_and_actuation(res)
     p = res.episode.sim.particles
     return RolloutRenderer(pos, p.body, p.actuator, p.glued, act, res.episode.sim.scene.colliders,
                            res.episode.sim.scene.spacing, res.episode.sim.scene.frame_dt,
                            title=res.episode.task, size=size)
+
+
+def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
+    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
+    (``frames`` defaults to the recipe's)."""
+    return write_video(video, renderer_for(simulate_artifact(design, arch=arch, frames=frames)).frames())

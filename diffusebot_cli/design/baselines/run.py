@@ -32,7 +32,6 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Protocol
 
 import numpy as np
 import torch
@@ -51,6 +50,7 @@ from diffusebot_cli.design.baselines.representations import (
     centre_occupancy,
     materialize,
 )
+from diffusebot_cli.design.baselines.simulate import Outcome, Simulator, TaskSimulator
 from diffusebot_cli.design.codesign import codesign_times
 from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.errors import DiffusebotError
@@ -141,22 +141,6 @@ def design_robot(recipe: Recipe, lattice: Lattice, mat: Materialized) -> Robot:
 
 
 @dataclass
-class Outcome:
-    """One simulation of a design: its score, its loss (graph attached when asked for a gradient;
-    None when the rollout failed) and why it failed."""
-
-    score: float
-    loss: torch.Tensor | None = None
-    failure: str = ""
-
-
-class Simulator(Protocol):
-    worst_score: float
-
-    def __call__(self, robot: Robot, mat: Materialized, controller: Controller | None, grad: bool) -> Outcome: ...
-
-
-@dataclass
 class BaselineResult:
     """The reported initialisation's final design, its controller and score, and the run's record."""
 
@@ -199,7 +183,6 @@ def run_baseline(
     if inits < 1:
         raise DiffusebotError(f"--inits must be at least 1, got {inits}")
     if simulator is None:
-        from diffusebot_cli.design.baselines.simulate import TaskSimulator
         from diffusebot_cli.sim.mpm import check_arch
 
         simulator = TaskSimulator(recipe, arch=check_arch(arch or recipe.sim.arch))

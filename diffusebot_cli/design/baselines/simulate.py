@@ -16,12 +16,13 @@ artifact's.
 from __future__ import annotations
 
 import inspect
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import torch
 
 from diffusebot_cli.design.baselines.representations import Materialized
-from diffusebot_cli.design.baselines.run import Outcome
 from diffusebot_cli.design.objective import robot_spec, worst_score
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
@@ -30,10 +31,24 @@ from diffusebot_cli.sim.controllers import Controller
 from diffusebot_cli.sim.tasks import Episode, get_task
 
 
+@dataclass
+class Outcome:
+    """One simulation of a design: its score, its loss (graph attached when asked for a gradient;
+    None when the rollout failed) and why it failed."""
+
+    score: float
+    loss: torch.Tensor | None = None
+    failure: str = ""
+
+
+class Simulator(Protocol):
+    worst_score: float
+
+    def __call__(self, robot: Robot, mat: Materialized, controller: Controller | None, grad: bool) -> Outcome: ...
+
 def has_material_gradients() -> bool:
     """Whether this simulator's rollouts take a differentiable per-particle ``material``."""
     return "material" in inspect.signature(Episode.run).parameters
-
 
 def design_rows(episode: Episode, recipe: Recipe) -> np.ndarray:
     """For every simulated particle, the designed particle it copies (-1: not designed).
@@ -48,7 +63,6 @@ def design_rows(episode: Episode, recipe: Recipe) -> np.ndarray:
         rows[n:2 * n] = np.arange(n)
     return rows
 
-
 def group_permutation(design_ids: np.ndarray, sim_ids: np.ndarray, n_groups: int) -> np.ndarray:
     """``perm[g]``: the simulator's channel of design group g (tasks relabel groups by position)."""
     perm = np.full(n_groups, -1, np.int64)
@@ -59,7 +73,6 @@ def group_permutation(design_ids: np.ndarray, sim_ids: np.ndarray, n_groups: int
     free = [c for c in range(n_groups) if c not in set(perm.tolist())]
     perm[perm < 0] = free[: int((perm < 0).sum())]
     return perm
-
 
 def material_tensor(episode: Episode, recipe: Recipe, mat: Materialized) -> torch.Tensor:
     """(N, 3 + A) per-particle mass, mu, lambda, group weights; designed rows carry the design's graph."""
@@ -87,7 +100,6 @@ def material_tensor(episode: Episode, recipe: Recipe, mat: Materialized) -> torc
     sim_rows = torch.as_tensor(np.flatnonzero(rows >= 0))
     src = torch.as_tensor(rows[rows >= 0])
     return torch.as_tensor(const, dtype=designed.dtype).index_copy(0, sim_rows, designed.index_select(0, src))
-
 
 class TaskSimulator:
     """The recipe's task as a baseline simulator: build, roll out with the design's material, score."""
