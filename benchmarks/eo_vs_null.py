@@ -19,10 +19,10 @@ import numpy as np
 import torch
 
 from diffusebot_cli.artifacts import read_artifact
-from diffusebot_cli.design.embed_opt import embed_opt_for_task
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.embed_opt import embed_opt_for_task
 from diffusebot_cli.runs.paper_tables import TableRun
 
 

@@ -12,12 +12,12 @@ import time
 import numpy as np
 import torch
 
-from diffusebot_cli.design.evaluate import evaluate_all
 from diffusebot_cli.design.objective import evaluator_factory
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.evaluate import evaluate_all
 
 
 def main() -> None:

@@ -322,7 +322,7 @@ def embed_opt_command(
     sets: SetOpt = None,
 ) -> None:
     """Embedding optimisation (Algorithm 1): train the condition c on the prior's own best samples."""
-    from diffusebot_cli.design.embed_opt import embed_opt_for_task
+    from diffusebot_cli.runs.embed_opt import embed_opt_for_task
 
     loaded = load_task_recipe(task, recipe, profile, sets)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"

@@ -28,8 +28,6 @@ def test_no_import_cycles():
 # stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move");
 # the list may only shrink
 STILL_TO_MOVE = {
-    "diffusebot_cli.design.embed_opt",
-    "diffusebot_cli.design.evaluate",
     "diffusebot_cli.export.api",
     "diffusebot_cli.export.lattice",
     "diffusebot_cli.prior.evaluate",

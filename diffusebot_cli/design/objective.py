@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from diffusebot_cli.design.evaluate import EvalResult
 from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.robot import Robot
@@ -23,6 +22,25 @@ from diffusebot_cli.sim.controllers import Controller, prescribed_controller
 from diffusebot_cli.sim.simulate import evaluate
 from diffusebot_cli.sim.tasks import RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import placement_jacobian
+
+
+@dataclass(frozen=True)
+class EvalResult:
+    """The outcome of simulating one sample.
+
+    Parameters
+    ----------
+    score : the task metric (higher is better); the task's worst score when the rollout failed.
+    loss : the differentiable loss the task minimises (NaN when failed).
+    failed : whether robotizing or the simulation failed.
+    message : why it failed, one line.
+    """
+
+    score: float
+    loss: float = math.nan
+    failed: bool = False
+    message: str = ""
+
 
 
 def robot_spec(robot: Robot) -> RobotSpec:
@@ -59,7 +77,7 @@ class TaskEvaluator:
 
 
 def evaluator_factory(recipe: Recipe, arch: str | None = None) -> TaskEvaluatorFactory:
-    """A picklable zero-argument factory for :func:`~diffusebot_cli.design.evaluate.evaluate_all`."""
+    """A picklable zero-argument factory for :func:`~diffusebot_cli.runs.evaluate.evaluate_all`."""
     return TaskEvaluatorFactory(recipe_to_dict(recipe), arch or recipe.sim.arch)
 
 

@@ -20,14 +20,14 @@ import torch
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.cache_key import code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
-from diffusebot_cli.design.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
-from diffusebot_cli.design.evaluate import evaluate_all
 from diffusebot_cli.design.objective import evaluator_factory
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import Recipe, load_recipe
 from diffusebot_cli.runs.codesign import codesign_for_task
+from diffusebot_cli.runs.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
+from diffusebot_cli.runs.evaluate import evaluate_all
 from diffusebot_cli.runs.table import Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)

@@ -7,7 +7,7 @@ from types import SimpleNamespace
 import numpy as np
 import torch
 
-from diffusebot_cli.design.evaluate import EvalResult
+from diffusebot_cli.design.objective import EvalResult
 from diffusebot_cli.prior.schedule import Schedule
 
 

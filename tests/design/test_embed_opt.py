@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import torch
 
-from diffusebot_cli.design.embed_opt import load_state, run_embed_opt
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.transformer import PointDiffusionTransformer, TransformerConfig
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.embed_opt import load_state, run_embed_opt
 
 from .standin import CentroidEvaluator, GaussianPrior, SpreadEvaluator, spread_factory
 

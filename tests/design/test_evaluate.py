@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from diffusebot_cli.design.evaluate import evaluate_all
+from diffusebot_cli.runs.evaluate import evaluate_all
 
 from .standin import spread_factory
 

@@ -12,10 +12,11 @@ import pytest
 
 from diffusebot_cli.design.buffer import Buffer
 from diffusebot_cli.design.cache_key import weights_hash
-from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState, checkpoint_parts, save_state
+from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs import paper_tables
+from diffusebot_cli.runs.embed_opt import checkpoint_parts, save_state
 from diffusebot_cli.runs.paper_tables import select_rows
 from diffusebot_cli.runs.table import Row, TableSpec, compute_table, write_table
 

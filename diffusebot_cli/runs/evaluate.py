@@ -15,32 +15,14 @@ import os
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Any, Protocol
 
 from diffusebot_cli import console
+from diffusebot_cli.design.objective import EvalResult
 from diffusebot_cli.errors import DiffusebotError
 
 log = logging.getLogger(__name__)
-
-
-@dataclass(frozen=True)
-class EvalResult:
-    """The outcome of simulating one sample.
-
-    Parameters
-    ----------
-    score : the task metric (higher is better); the task's worst score when the rollout failed.
-    loss : the differentiable loss the task minimises (NaN when failed).
-    failed : whether robotizing or the simulation failed.
-    message : why it failed, one line.
-    """
-
-    score: float
-    loss: float = math.nan
-    failed: bool = False
-    message: str = ""
 
 
 class Evaluator(Protocol):
