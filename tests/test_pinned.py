@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import torch
 
-from diffusebot_cli.design.codesign import _DesignStepper
+from diffusebot_cli.design.codesign import _DesignStepper, run_codesign
 from diffusebot_cli.design.objective import TaskObjective
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.train import denoising_loss
@@ -77,3 +77,19 @@ def test_langevin_step(quadruped):
     assert float(new.sum()) == pytest.approx(3.610441, rel=1e-4)
     assert score_rms == pytest.approx(2.131044, rel=1e-5)
     assert physics_rms == pytest.approx(9.530318, rel=1e-5)
+
+
+def test_codesign_run_on_stand_ins():
+    # Algorithm 2 end to end (in-diffusion and post-hoc) on the Gaussian stand-in prior and loss
+    from .design.standin import GaussianPrior
+    from .design.test_codesign import FlatnessObjective, points_robot
+
+    recipe = load_recipe("crawling", "quick", ["prior.steps=32", "prior.guidance_scale=1.0", "codesign.kappa=1e4",
+                                               "codesign.delta_t=100", "codesign.mcmc_steps=2", "codesign.sigma_scale=1.0"])
+    prior, cond = GaussianPrior(n_ctx=64, s=0.3), torch.tensor([0.2] + [0.0] * 7)
+    inside = run_codesign(recipe, prior, cond, FlatnessObjective(), points_robot, seed=5)
+    assert float(inside.x0.sum()) == pytest.approx(12.257599, rel=1e-5)
+    np.testing.assert_allclose([h.physics_term for h in inside.history], [9.557107, 10.50547, 10.753428, 6.952509, 0.267096],
+                               rtol=1e-5)
+    post_hoc = run_codesign(recipe, prior, cond, FlatnessObjective(), points_robot, seed=5, post_hoc=True)
+    assert float(post_hoc.x0.sum()) == pytest.approx(16.814857, rel=1e-5)

@@ -197,6 +197,61 @@ class _DesignStepper:
         return step, float(score.pow(2).mean().sqrt()), float(physics.pow(2).mean().sqrt())
 
 
+@dataclass
+class _CodesignSteps:
+    """Algorithm 2's design steps for one sample: at a diffusion time t, K Langevin steps of Eq. 6
+    with the controller steps of Eq. 7 between them, recorded in ``history``."""
+
+    stepper: _DesignStepper
+    denoise: GuidedDenoiser
+    schedule: Schedule
+    sampled: Schedule
+    gradient: str
+    placebo: torch.Generator
+    on_design: Callable[[int, float], None] | None = None
+    history: list[CodesignStep] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)
+
+    def __call__(self, t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
+        """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
+        stepper, objective, cfg, history = self.stepper, self.stepper.objective, self.stepper.cfg, self.history
+        abar = float(self.schedule.alpha_bar[t])
+        beta = sampled_beta(self.sampled, t if step_t is None else step_t)
+        tt = torch.full((x_t.shape[0],), float(t))
+        terms = []
+        phi_before = _flat(objective.controller_parameters())
+        for k in range(cfg.mcmc_steps):
+            if cfg.reset_controller and k == 0:
+                objective.reset_controller()
+            with torch.no_grad():
+                eps = self.denoise(x_t, tt)
+            # Eq. 4: the predicted clean sample the robot is made from
+            x0_hat = (x_t - math.sqrt(1 - abar) * eps) / math.sqrt(abar)
+            try:
+                loss, score, g0 = stepper.loss_and_grad(x0_hat[0, :, :3])
+            except DiffusebotError as exc:
+                # an under-developed x0_hat that encloses no volume gives no design gradient at this t
+                self.skipped.append(f"t={t}: {exc}")
+                break
+            if k == 0:
+                history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
+                if self.on_design is not None:
+                    self.on_design(t, score)
+            g0 = placebo_gradient(g0, self.gradient, self.placebo)
+            grad_xt = torch.zeros_like(x_t)
+            grad_xt[0, :, :3] = g0 / math.sqrt(abar)  # dx0_hat/dx_t = 1/sqrt(abar_t) (Eq. 4, eps fixed)
+            stepper.control_step()
+            new, score_term, physics_term = stepper.langevin(x_t[0], eps[0], abar, beta, grad_xt[0])
+            x_t = new.unsqueeze(0)
+            terms.append((score_term, physics_term))
+        if terms and history and history[-1].t == t:
+            history[-1].score_term, history[-1].physics_term = (float(v) for v in np.mean(terms, axis=0))
+            if len(phi_before):
+                moved = _flat(objective.controller_parameters()) - phi_before
+                history[-1].control_change = float(moved.norm() / phi_before.norm().clamp_min(1e-12))
+        return x_t
+
+
 def run_codesign(
     recipe: Recipe,
     model: torch.nn.Module,
@@ -237,50 +292,11 @@ def run_codesign(
     pending = list(times)
     noise = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 1]).generate_state(1)[0]))
     placebo = torch.Generator().manual_seed(int(np.random.SeedSequence([seed, 2]).generate_state(1)[0]))
-    stepper = _DesignStepper(cfg, objective, robotize, recipe.robotize.kernel_alpha, noise)
     conds = ([cond] if cond is not None else []) + [c for c, _ in extra]
     scales = ([recipe.prior.guidance_scale] if cond is not None else []) + [s for _, s in extra]
-    denoise = GuidedDenoiser(model, conds, scales)
-    history: list[CodesignStep] = []
-    skipped: list[str] = []
-
-    def design_steps(t: int, x_t: torch.Tensor, step_t: int | None = None) -> torch.Tensor:
-        """K steps of Eq. 6-7 at diffusion time t; ``step_t`` sets the step size (default t)."""
-        abar = float(schedule.alpha_bar[t])
-        beta = sampled_beta(sampled, t if step_t is None else step_t)
-        tt = torch.full((x_t.shape[0],), float(t))
-        terms = []
-        phi_before = _flat(objective.controller_parameters())
-        for k in range(cfg.mcmc_steps):
-            if cfg.reset_controller and k == 0:
-                objective.reset_controller()
-            with torch.no_grad():
-                eps = denoise(x_t, tt)
-            # Eq. 4: the predicted clean sample the robot is made from
-            x0_hat = (x_t - math.sqrt(1 - abar) * eps) / math.sqrt(abar)
-            try:
-                loss, score, g0 = stepper.loss_and_grad(x0_hat[0, :, :3])
-            except DiffusebotError as exc:
-                # an under-developed x0_hat that encloses no volume gives no design gradient at this t
-                skipped.append(f"t={t}: {exc}")
-                break
-            if k == 0:
-                history.append(CodesignStep(t, x0_hat[0, :, :3].numpy().copy(), loss, score))
-                if on_design is not None:
-                    on_design(t, score)
-            g0 = placebo_gradient(g0, gradient, placebo)
-            grad_xt = torch.zeros_like(x_t)
-            grad_xt[0, :, :3] = g0 / math.sqrt(abar)  # dx0_hat/dx_t = 1/sqrt(abar_t) (Eq. 4, eps fixed)
-            stepper.control_step()
-            new, score_term, physics_term = stepper.langevin(x_t[0], eps[0], abar, beta, grad_xt[0])
-            x_t = new.unsqueeze(0)
-            terms.append((score_term, physics_term))
-        if terms and history and history[-1].t == t:
-            history[-1].score_term, history[-1].physics_term = (float(v) for v in np.mean(terms, axis=0))
-            if len(phi_before):
-                moved = _flat(objective.controller_parameters()) - phi_before
-                history[-1].control_change = float(moved.norm() / phi_before.norm().clamp_min(1e-12))
-        return x_t
+    stepper = _DesignStepper(cfg, objective, robotize, recipe.robotize.kernel_alpha, noise)
+    design_steps = _CodesignSteps(stepper, GuidedDenoiser(model, conds, scales), schedule, sampled, gradient, placebo,
+                                  on_design)
 
     def hook(t: int, x_t: torch.Tensor, x0_hat: torch.Tensor) -> torch.Tensor | None:
         due = [s for s in pending if s >= t]
@@ -315,7 +331,8 @@ def run_codesign(
             if on_step is not None:
                 on_step()
         x0 = x[..., :3]
-    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=history, simulations=stepper.simulations, skipped=skipped)
+    return CodesignResult(x0=x0[0].numpy().astype(np.float32), history=design_steps.history,
+                          simulations=stepper.simulations, skipped=design_steps.skipped)
 
 
 def finetune_controller(objective: Objective, robot: Robot, steps: int, lr: float) -> float:
