@@ -15,11 +15,11 @@ from pathlib import Path
 
 import trimesh
 
-from diffusebot_cli.export.api import ExportOptions, export_design
 from diffusebot_cli.export.lattice import voronoi_lattice
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.primitives import primitive_mesh
 from diffusebot_cli.robotize.robot import robot_from_mesh, write_robot
+from diffusebot_cli.runs.export import ExportOptions, export_design
 
 
 def _export_rows(folder: Path) -> list[str]:

@@ -120,7 +120,7 @@ def robotize_command(
     sets: SetOpt = None,
 ) -> None:
     """Turn a point cloud, a mesh or a primitive into a simulatable robot (solid particles, actuators, stiffness)."""
-    from diffusebot_cli.robotize.api import robotize_to_files
+    from diffusebot_cli.runs.robotize import robotize_to_files
 
     check_output(output, "-o", kind="robot", inputs=[source, mesh])
     check_output(png, "--png", suffixes=(".png",), inputs=[source, mesh])
@@ -496,7 +496,7 @@ def export_command(
     png: Annotated[Path | None, typer.Option("--png", help="cut-away picture of the printed part (shows a lattice)")] = None,
 ) -> None:
     """Write fabrication files: a watertight mesh in mm, actuator regions, the controller, a lattice infill."""
-    from diffusebot_cli.export.api import ExportOptions, export_design
+    from diffusebot_cli.runs.export import ExportOptions, export_design
 
     sources = [design, rollout]
     for flag, path, suffix in (("--stl", stl, ".stl"), ("--obj", obj, ".obj"), ("--ply", ply, ".ply")):

@@ -134,7 +134,7 @@ def inspect_mesh(path: Path) -> dict[str, Any]:
 
 def _export_record(path: Path) -> dict[str, Any]:
     """What a ``diffusebot export`` manifest (``*.export.json`` in the same folder) says about a mesh."""
-    from diffusebot_cli.export.api import MANIFEST_SUFFIX
+    from diffusebot_cli.runs.export import MANIFEST_SUFFIX
 
     for manifest in sorted(path.parent.glob(f"*{MANIFEST_SUFFIX}")):
         try:

@@ -28,12 +28,8 @@ def test_no_import_cycles():
 # stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move");
 # the list may only shrink
 STILL_TO_MOVE = {
-    "diffusebot_cli.export.api",
-    "diffusebot_cli.export.lattice",
     "diffusebot_cli.prior.evaluate",
     "diffusebot_cli.prior.sheet",
-    "diffusebot_cli.robotize.api",
-    "diffusebot_cli.robotize.picture",
 }
 
 

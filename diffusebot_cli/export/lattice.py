@@ -19,6 +19,7 @@ DLP print needs drain holes cut by hand). Loose beam fragments that touch nothin
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import manifold3d as mf
 import numpy as np
@@ -27,7 +28,6 @@ from scipy import ndimage
 from scipy.spatial import Voronoi
 from skimage import measure
 
-from diffusebot_cli import console
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.robotize.solidify import inside_lattice_points
@@ -151,7 +151,21 @@ def _voronoi_edges(
     return vor.vertices, edges, len(seeds)
 
 
-def _beams(vertices: np.ndarray, edges: np.ndarray, beam_mm: float, bar) -> mf.Manifold:
+class Progress(Protocol):
+    def update(self, *, description: str = ..., total: int | None = ...) -> None: ...
+
+    def advance(self) -> None: ...
+
+
+class _Silent:
+    def update(self, **kwargs) -> None:
+        pass
+
+    def advance(self) -> None:
+        pass
+
+
+def _beams(vertices: np.ndarray, edges: np.ndarray, beam_mm: float, progress: Progress) -> mf.Manifold:
     """The union of one beam per edge, built in spatially coherent batches (one progress step each).
 
     A beam is the convex hull of two octahedra at its ends whose square cross-section has the
@@ -165,19 +179,25 @@ def _beams(vertices: np.ndarray, edges: np.ndarray, beam_mm: float, bar) -> mf.M
     block = np.floor((mid - mid.min(axis=0)) / (4 * np.median(length))).astype(np.int64)
     order = np.lexsort(block.T[::-1])
     batches = np.array_split(order, max(1, len(order) // _BATCH))
-    bar.update(description=f"lattice: {len(edges)} beams", total=len(batches) + 4)  # + core, edges, voids, lattice
+    progress.update(description=f"lattice: {len(edges)} beams", total=len(batches) + 4)  # + core, edges, voids, lattice
     parts = []
     for batch in batches:
         hulls = [mf.Manifold.hull_points(np.vstack([vertices[a] + tip, vertices[b] + tip])) for a, b in edges[batch]]
         part = mf.Manifold.batch_boolean(hulls, mf.OpType.Add)
         part.num_tri()
         parts.append(part)
-        bar.advance()
+        progress.advance()
     return mf.Manifold.batch_boolean(parts, mf.OpType.Add)
 
 
 def voronoi_lattice(
-    solid: trimesh.Trimesh, spacing_mm: float = 2.5, beam_mm: float = 0.4, shell_mm: float = 1.0, *, seed: int = 0
+    solid: trimesh.Trimesh,
+    spacing_mm: float = 2.5,
+    beam_mm: float = 0.4,
+    shell_mm: float = 1.0,
+    *,
+    seed: int = 0,
+    progress: Progress | None = None,
 ) -> Lattice:
     """Infill a watertight solid (in mm) with a Voronoi foam inside a solid shell.
 
@@ -188,7 +208,9 @@ def voronoi_lattice(
     beam_mm : beam diameter (paper: 0.4 mm).
     shell_mm : thickness of the solid outer wall.
     seed : seeds the jitter of the Voronoi sites.
+    progress : told the number of steps (``update(total=...)``) and each one done (``advance()``).
     """
+    progress = progress or _Silent()
     if not beam_mm > 0:
         raise DiffusebotError(f"--beam-mm must be positive, got {beam_mm:g}")
     if not spacing_mm > 2 * beam_mm:
@@ -197,33 +219,32 @@ def voronoi_lattice(
         raise DiffusebotError(f"--shell-mm must be positive, got {shell_mm:g}")
     extent = float(np.ptp(solid.vertices, axis=0).max())
     cell = max(min(shell_mm, spacing_mm) / 2, extent / _MAX_GRID)
-    with console.progress("lattice", None) as bar:
-        depth, origin = _depth_grid(solid, cell)
-        core = _core(depth, origin, cell, shell_mm)
-        if core is None:
-            raise DiffusebotError(
-                f"lattice: the part is nowhere thicker than twice --shell-mm ({shell_mm:g} mm); no room for a lattice"
-            )
-        bar.advance()
-        vertices, edges, n_seeds = _voronoi_edges(core, spacing_mm, np.random.default_rng(seed))
-        # Keep the edges that reach into the core; the rest would be clipped away. Depth is
-        # 1-Lipschitz, so an edge (under about spacing/2 long) whose ends and midpoint are all
-        # more than spacing/2 outside the core cannot reach it.
-        ends = vertices[edges]  # (E, 2, 3)
-        samples = np.concatenate([ends, ends.mean(axis=1, keepdims=True)], axis=1)
-        reach = _sample(depth, origin, cell, samples.reshape(-1, 3)).reshape(-1, 3).max(axis=1)
-        length = np.linalg.norm(ends[:, 0] - ends[:, 1], axis=1)
-        edges = edges[(reach > shell_mm - np.maximum(spacing_mm / 2, length / 2)) & (length < 3 * spacing_mm)]
-        bar.advance()
-        foam = _beams(vertices, edges, beam_mm, bar)
-        # The beams' union stays lazy: manifold3d flushes it while subtracting it from the core.
-        # voids is evaluated before the next boolean (a fully lazy tree was several times slower).
-        voids = to_manifold(core) - foam
-        voids.num_tri()
-        part = to_manifold(solid)
-        lattice = part - voids
-        lattice.num_tri()
-        bar.advance()
+    depth, origin = _depth_grid(solid, cell)
+    core = _core(depth, origin, cell, shell_mm)
+    if core is None:
+        raise DiffusebotError(
+            f"lattice: the part is nowhere thicker than twice --shell-mm ({shell_mm:g} mm); no room for a lattice"
+        )
+    progress.advance()
+    vertices, edges, n_seeds = _voronoi_edges(core, spacing_mm, np.random.default_rng(seed))
+    # Keep the edges that reach into the core; the rest would be clipped away. Depth is
+    # 1-Lipschitz, so an edge (under about spacing/2 long) whose ends and midpoint are all
+    # more than spacing/2 outside the core cannot reach it.
+    ends = vertices[edges]  # (E, 2, 3)
+    samples = np.concatenate([ends, ends.mean(axis=1, keepdims=True)], axis=1)
+    reach = _sample(depth, origin, cell, samples.reshape(-1, 3)).reshape(-1, 3).max(axis=1)
+    length = np.linalg.norm(ends[:, 0] - ends[:, 1], axis=1)
+    edges = edges[(reach > shell_mm - np.maximum(spacing_mm / 2, length / 2)) & (length < 3 * spacing_mm)]
+    progress.advance()
+    foam = _beams(vertices, edges, beam_mm, progress)
+    # The beams' union stays lazy: manifold3d flushes it while subtracting it from the core.
+    # voids is evaluated before the next boolean (a fully lazy tree was several times slower).
+    voids = to_manifold(core) - foam
+    voids.num_tri()
+    part = to_manifold(solid)
+    lattice = part - voids
+    lattice.num_tri()
+    progress.advance()
     mesh = _drop_debris(from_manifold(lattice), tiny=1e-3 * beam_mm**3)
     if not (mesh.is_watertight and mesh.is_winding_consistent):
         raise DiffusebotError("lattice: the boolean result is not watertight; try a larger --beam-mm or --shell-mm")

@@ -12,7 +12,7 @@ import trimesh
 
 from diffusebot_cli.artifacts import write_artifact
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.export.api import ExportOptions, export_design
+from diffusebot_cli.runs.export import ExportOptions, export_design
 from tests.conftest import assert_one_line_error
 from tests.export.helpers import write_designed, write_mesh_robot, write_robotized
 

@@ -7,9 +7,9 @@ import pytest
 import trimesh
 
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.export.api import ExportOptions, export_design, manifest_path
 from diffusebot_cli.export.mesh import ExportFrame, load_solid, make_printable, mesh_particles, surface_of
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.export import ExportOptions, export_design, manifest_path
 from tests.export.helpers import write_designed, write_robotized
 
 

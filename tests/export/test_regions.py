@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from diffusebot_cli.artifacts import read_ply
-from diffusebot_cli.export.api import ExportOptions, export_design
+from diffusebot_cli.runs.export import ExportOptions, export_design
 from tests.export.helpers import write_designed, write_robotized
 
 

@@ -11,12 +11,12 @@ import trimesh
 from diffusebot_cli.artifacts import read_artifact, write_artifact, write_ply
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.robotize.api import robotize_to_files
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import primitive_mesh
 from diffusebot_cli.robotize.robot import particle_spacing
 from diffusebot_cli.robotize.sap import ReconstructionError
 from diffusebot_cli.robotize.synthetic import chamfer, noisy_sample
+from diffusebot_cli.runs.robotize import robotize_to_files
 
 SHAPES = {
     "sphere": trimesh.creation.icosphere(4, radius=1.0),

@@ -10,10 +10,10 @@ from diffusebot_cli import console
 from diffusebot_cli.artifacts import all_or_none, read_artifact, read_ply
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
-from diffusebot_cli.robotize.picture import save_robot_png
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import load_mesh, primitive_mesh
 from diffusebot_cli.robotize.robot import Robot, robot_from_mesh, write_robot
+from diffusebot_cli.runs.picture import save_robot_png
 
 
 def load_clouds(source: Path, index: int | None) -> list[tuple[str, np.ndarray]]:

@@ -112,7 +112,8 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
         from diffusebot_cli.export.lattice import voronoi_lattice
 
         console.step(f"Voronoi lattice: spacing {opts.spacing_mm:g} mm, beams {opts.beam_mm:g} mm, shell {opts.shell_mm:g} mm")
-        lattice = voronoi_lattice(part, opts.spacing_mm, opts.beam_mm, opts.shell_mm, seed=opts.seed)
+        with console.progress("lattice", None) as bar:
+            lattice = voronoi_lattice(part, opts.spacing_mm, opts.beam_mm, opts.shell_mm, seed=opts.seed, progress=bar)
         printed = lattice.mesh
         manifest["lattice"] = lattice.record()
     for mesh_out in opts.meshes:
