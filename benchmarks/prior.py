@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.prior.evaluate import fidelity, generate_for, plot_loss, set_metrics, subsample, time_sampler
-from diffusebot_cli.prior.sheet import save_sheet
+from diffusebot_cli.prior.evaluate import fidelity, generate_for, set_metrics, subsample, time_sampler
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.runs.sheet import plot_loss, save_sheet
 from diffusebot_cli.shapes import FAMILY_PROMPTS, load_or_build
 
 SHEET_PROMPTS = ["a four-legged animal", "a six-legged insect", "an eight-legged spider", "a two-legged creature",

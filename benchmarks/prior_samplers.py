@@ -12,9 +12,9 @@ import numpy as np
 import torch
 
 from diffusebot_cli.prior.sampler import sample
-from diffusebot_cli.prior.sheet import save_sheet
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.runs.sheet import save_sheet
 
 SAMPLERS = (("ddim", 64), ("ddim", 128), ("ddpm", 64), ("ddpm", 128))
 

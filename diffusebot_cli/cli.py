@@ -216,7 +216,8 @@ def generate_command(
     ] = "cpu",
 ) -> None:
     """Sample surface point clouds from the diffusion prior."""
-    from diffusebot_cli.prior.generate import generate_samples, write_generated
+    from diffusebot_cli.prior.generate import generate_samples
+    from diffusebot_cli.runs.generate import write_generated
 
     if sampler not in ("ddim", "ddpm"):
         raise DiffusebotError(f"--sampler must be ddim or ddpm, got '{sampler}'")
@@ -265,8 +266,9 @@ def train_prior_command(
     ] = None,
 ) -> None:
     """Train the point-cloud prior on the procedural shape corpus (checkpoints, EMA, sample sheets)."""
-    from diffusebot_cli.prior.train import load_train_config, train_prior
+    from diffusebot_cli.prior.train import load_train_config
     from diffusebot_cli.prior.weights import ship as ship_weights
+    from diffusebot_cli.runs.train_prior import train_prior
 
     cfg = load_train_config(recipe, profile, sets or ())
     if device is not None:

@@ -25,12 +25,9 @@ def test_no_import_cycles():
     assert cycles == []
 
 
-# stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move");
-# the list may only shrink
-STILL_TO_MOVE = {
-    "diffusebot_cli.prior.evaluate",
-    "diffusebot_cli.prior.sheet",
-}
+# stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move"):
+# none since the runs/ layer took the last of them; the set may only shrink
+STILL_TO_MOVE: set[str] = set()
 
 
 def test_stage_modules_do_not_print_or_draw():

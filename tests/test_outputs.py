@@ -129,7 +129,8 @@ def test_a_folder_that_cannot_be_written_is_refused_before_work(tmp_path, monkey
 
 
 def test_training_refuses_to_overwrite_a_run_without_resume_or_force(tmp_path):
-    from diffusebot_cli.prior.train import load_train_config, train_prior
+    from diffusebot_cli.prior.train import load_train_config
+    from diffusebot_cli.runs.train_prior import train_prior
 
     (tmp_path / "checkpoint.pt").write_bytes(b"a run's checkpoint")
     cfg = load_train_config(REPO_RECIPE, "quick", ())

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -98,30 +97,3 @@ def time_sampler(model, cond: torch.Tensor, n: int, steps: int, method: str, n_p
     w0, c0 = time.perf_counter(), time.process_time()
     sample(model, cond, n=n, steps=steps, method=method, generator=g, n_points=n_points, precision=precision)
     return {"wall_s": time.perf_counter() - w0, "cpu_s": time.process_time() - c0}
-
-
-def plot_loss(log_path: Path, out: Path) -> Path:
-    import json
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    rows = [json.loads(line) for line in Path(log_path).read_text().splitlines() if line.strip()]
-    steps = np.array([r["step"] for r in rows])
-    loss = np.array([r["loss"] for r in rows])
-    fig, ax = plt.subplots(figsize=(6, 3.2))
-    ax.plot(steps, loss, lw=0.8, alpha=0.5, label="loss (mean of 25 steps)")
-    k = min(20, len(loss))
-    if k > 1:
-        ax.plot(steps[k - 1:], np.convolve(loss, np.ones(k) / k, "valid"), lw=1.5, label=f"running mean ({k})")
-    ax.set_xlabel("step (batch 32)")
-    ax.set_ylabel("epsilon MSE (Eq. 2)")
-    ax.set_yscale("log")
-    ax.grid(alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out

@@ -8,21 +8,16 @@ network also gives the unconditional score that classifier-free guidance (Eq. 3)
 from __future__ import annotations
 
 import copy
-import json
 import math
-import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 import torch
 import yaml
 
-from ..errors import DiffusebotError
 from ..recipes import RecipeError, _apply_override, _build, _merge
-from .device import resolve_device
 from .schedule import Schedule
-from .transformer import PointDiffusionTransformer, TransformerConfig
+from .transformer import TransformerConfig
 
 
 @dataclass
@@ -124,7 +119,7 @@ class EMA:
             pe.mul_(d).add_(p.detach(), alpha=1 - d)
 
 
-def _lr_at(cfg: TrainConfig, step: int, elapsed_s: float) -> float:
+def lr_at(cfg: TrainConfig, step: int, elapsed_s: float) -> float:
     """Linear warm-up, then cosine decay to ``min_lr_frac`` over the budget: whichever of
     ``max_steps`` or ``max_minutes`` runs out first sets how far along the decay we are."""
     if step < cfg.warmup_steps:
@@ -134,140 +129,3 @@ def _lr_at(cfg: TrainConfig, step: int, elapsed_s: float) -> float:
         frac = max(frac, elapsed_s / (60 * cfg.max_minutes))
     frac = min(frac, 1.0)
     return cfg.lr * (cfg.min_lr_frac + (1 - cfg.min_lr_frac) * 0.5 * (1 + math.cos(math.pi * frac)))
-
-
-def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force: bool = False, progress=None,
-                log=print) -> Path:
-    """Train the prior; writes ``out_dir/{checkpoint.pt, ema.safetensors, ema.json, train.log.jsonl,
-    sheets/}``.  Returns the EMA weights path.  ``progress(step, total, loss, it_s)`` is called
-    every logged step.  A run folder holding a checkpoint is continued (``resume``) or replaced
-    (``force``), never overwritten silently."""
-    from ..shapes import FAMILIES, load_or_build
-    from .sampler import sample
-    from .sheet import save_sheet
-    from .text import embed_prompts
-    from .weights import save_weights
-
-    out_dir = Path(out_dir)
-    if resume and force:
-        raise DiffusebotError("give --resume (continue the run) or --force (start it over), not both")
-    if (out_dir / "checkpoint.pt").exists() and not (resume or force):
-        raise DiffusebotError(f"{out_dir}: holds a training run already; pass --resume to continue it or --force to "
-                              f"start it over")
-    device = resolve_device(cfg.device, "--device")
-    torch.set_num_threads(cfg.threads)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "sheets").mkdir(exist_ok=True)
-    data = load_or_build(out_dir / "corpus_train.npz", cfg.corpus.per_family, cfg.corpus.points, "train",
-                         cfg.corpus.seed)
-    captions = [str(c) for c in data["captions"]]
-    uniq = sorted(set(captions))
-    log(f"corpus: {len(captions)} shapes, {len(FAMILIES)} families, {len(uniq)} distinct captions")
-    emb_path = out_dir / "caption_embeddings.npz"
-    if emb_path.exists() and list(np.load(emb_path)["captions"]) == uniq:
-        uniq_emb = np.load(emb_path)["embeddings"]
-    else:
-        uniq_emb = embed_prompts(uniq)
-        np.savez(emb_path, captions=np.asarray(uniq), embeddings=uniq_emb)
-    lookup = {c: i for i, c in enumerate(uniq)}
-    cond_all = torch.from_numpy(uniq_emb[[lookup[c] for c in captions]]).to(device)
-    sheet_cond = torch.from_numpy(embed_prompts(cfg.sheet_prompts))
-    points_all = torch.from_numpy(data["points"]).to(device)
-
-    torch.manual_seed(cfg.seed)
-    mcfg = model_config(cfg, cond_all.shape[1])
-    model = PointDiffusionTransformer(mcfg).to(device)
-    ema = EMA(model, cfg.ema_decay)
-    opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    schedule = Schedule.cosine()
-    gen = torch.Generator().manual_seed(cfg.seed)
-    step, elapsed = 0, 0.0
-    ckpt_path = out_dir / "checkpoint.pt"
-    if resume:
-        if not ckpt_path.exists():
-            raise DiffusebotError(f"{ckpt_path}: no checkpoint to resume from")
-        ck = torch.load(ckpt_path, weights_only=False, map_location=device)
-        model.load_state_dict(ck["model"])
-        ema.model.load_state_dict(ck["ema"])
-        opt.load_state_dict(ck["opt"])
-        gen.set_state(ck["gen"])
-        step, elapsed = ck["step"], ck["elapsed"]
-        log(f"resumed at step {step} ({elapsed / 60:.1f} min trained)")
-    log(f"model: {sum(p.numel() for p in model.parameters()) / 1e6:.2f}M parameters on {device}, {mcfg}")
-
-    def save(final: bool = False) -> Path:
-        torch.save({"model": model.state_dict(), "ema": ema.model.state_dict(), "opt": opt.state_dict(),
-                    "gen": gen.get_state(), "step": step, "elapsed": elapsed, "config": asdict(cfg)},
-                   ckpt_path.with_suffix(".tmp"))
-        ckpt_path.with_suffix(".tmp").replace(ckpt_path)
-        meta = {"name": "diffusebot-prior", "model": mcfg.to_dict(), "encoder": "all-MiniLM-L6-v2",
-                "sample_points": cfg.sample_points, "step": step,
-                "train_minutes": round(elapsed / 60, 1), "final": final, "device": str(device),
-                "train": asdict(cfg)}
-        return save_weights(out_dir / "ema.safetensors", ema.model.state_dict(), meta)
-
-    n = len(points_all)
-    t_start = time.time() - elapsed
-    window_loss, window_t, window_n = 0.0, time.time(), 0
-    while step < cfg.max_steps:
-        elapsed = time.time() - t_start
-        if cfg.max_minutes > 0 and elapsed >= 60 * cfg.max_minutes:
-            log(f"wall-clock budget of {cfg.max_minutes} min reached at step {step}")
-            break
-        lr = _lr_at(cfg, step, elapsed)
-        for g in opt.param_groups:
-            g["lr"] = lr
-        # every random draw comes from one CPU generator, so a run sees the same batches on any device
-        idx = torch.randint(0, n, (cfg.batch_size,), generator=gen)
-        # a fresh random subset of each shape's stored points every step (a cheap augmentation)
-        sub = torch.argsort(torch.rand(cfg.batch_size, points_all.shape[1], generator=gen), dim=1)[:, : cfg.points]
-        x0 = torch.gather(points_all[idx.to(device)], 1, sub[..., None].expand(-1, -1, 3).to(device))
-        keep = torch.rand(cfg.batch_size, 1, generator=gen) >= cfg.cond_drop
-        cond = cond_all[idx.to(device)] * keep.to(device)
-        t = torch.randint(0, schedule.T, (cfg.batch_size,), generator=gen).to(device)
-        noise = torch.randn(x0.shape, generator=gen).to(device)
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=cfg.bf16):
-            loss = denoising_loss(model, x0, cond, t, noise, schedule)
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-        opt.step()
-        ema.update(model, step)
-        step += 1
-        window_loss += loss.item()
-        window_n += 1
-        if step % cfg.log_every == 0:
-            it_s = window_n / (time.time() - window_t)
-            rec = {"step": step, "loss": window_loss / window_n, "lr": lr, "it_s": it_s,
-                   "minutes": (time.time() - t_start) / 60}
-            with open(out_dir / "train.log.jsonl", "a") as f:
-                f.write(json.dumps(rec) + "\n")
-            if progress is not None:
-                progress(step, cfg.max_steps, rec["loss"], it_s)
-            window_loss, window_t, window_n = 0.0, time.time(), 0
-        if step % cfg.checkpoint_every == 0:
-            elapsed = time.time() - t_start
-            save()
-        if cfg.sheet_every and step % cfg.sheet_every == 0:
-            g2 = torch.Generator().manual_seed(0)
-            pts = sample(ema.model, sheet_cond, steps=128, method="ddpm", guidance=3.0, generator=g2, n_points=cfg.points).x0
-            save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.cpu().numpy(), cfg.sheet_prompts)
-    elapsed = time.time() - t_start
-    path = save(final=step >= cfg.max_steps)
-    log(f"done: step {step}, {elapsed / 60:.1f} min; EMA weights at {path}")
-    return path
-
-
-if __name__ == "__main__":  # background runs: python -m diffusebot_cli.prior.train RECIPE OUT [--resume]
-    import sys
-
-    args = [a for a in sys.argv[1:] if a != "--resume"]
-    cfg = load_train_config(Path(args[0]), args[2] if len(args) > 2 else "full")
-
-    def _log(msg: str) -> None:
-        print(time.strftime("%H:%M:%S"), msg, flush=True)
-
-    def _prog(step, total, loss, it_s):
-        _log(f"step {step}/{total} loss {loss:.4f} {it_s:.2f} it/s")
-
-    train_prior(cfg, Path(args[1]), resume="--resume" in sys.argv, progress=_prog, log=_log)

@@ -165,7 +165,7 @@ def codesign_for_task(
         controller.load_state_dict({k: torch.from_numpy(v.astype(np.float64)) for k, v in best.controller_state.items()})
     history = {}
     if best.history:
-        history = {
+        columns = {
             "t": np.array([h.t for h in best.history]),
             "score": np.array([h.score for h in best.history]),
             "loss": np.array([h.loss for h in best.history]),
@@ -174,6 +174,8 @@ def codesign_for_task(
             "control_change": np.array([h.control_change for h in best.history]),
             "x0_hat": np.stack([h.x0_hat for h in best.history]),
         }
+        # a passive task has no controller to change, a skipped step no terms: those columns are left out
+        history = {name: v for name, v in columns.items() if np.isfinite(v).all()}
     all_scores = np.array([getattr(o, "score", math.nan) for o in outcomes], np.float64)
     write_design(
         out,
@@ -197,7 +199,7 @@ def codesign_for_task(
 
 def save_evolution_strip(outcome: CodesignOutcome, path, final_points: np.ndarray | None = None):
     """The design across diffusion time (paper Fig. 13): x0_hat at each co-design step, then the result."""
-    from diffusebot_cli.prior.sheet import save_sheet
+    from diffusebot_cli.runs.sheet import save_sheet
 
     clouds = [h.x0_hat for h in outcome.history]
     titles = [f"t={h.t}  score {h.score:.3f}" for h in outcome.history]

@@ -7,8 +7,9 @@ import torch
 
 from diffusebot_cli.errors import RecipeError
 from diffusebot_cli.prior.sampler import sample
-from diffusebot_cli.prior.train import EMA, load_train_config, train_prior
+from diffusebot_cli.prior.train import EMA, load_train_config
 from diffusebot_cli.prior.weights import load_prior
+from diffusebot_cli.runs.train_prior import train_prior
 
 from ..conftest import REPO
 

@@ -39,3 +39,30 @@ def save_sheet(path: Path, points: np.ndarray, titles: Sequence[str] = (), cols:
     plt.close(fig)
     tmp.replace(path)
     return path
+
+
+def plot_loss(log_path: Path, out: Path) -> Path:
+    import json
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [json.loads(line) for line in Path(log_path).read_text().splitlines() if line.strip()]
+    steps = np.array([r["step"] for r in rows])
+    loss = np.array([r["loss"] for r in rows])
+    fig, ax = plt.subplots(figsize=(6, 3.2))
+    ax.plot(steps, loss, lw=0.8, alpha=0.5, label="loss (mean of 25 steps)")
+    k = min(20, len(loss))
+    if k > 1:
+        ax.plot(steps[k - 1:], np.convolve(loss, np.ones(k) / k, "valid"), lw=1.5, label=f"running mean ({k})")
+    ax.set_xlabel("step (batch 32)")
+    ax.set_ylabel("epsilon MSE (Eq. 2)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
