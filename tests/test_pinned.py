@@ -64,7 +64,7 @@ def test_eq5_loss_and_gradient(prior, quadruped):
     noise = torch.randn(batch.shape, generator=torch.Generator().manual_seed(0))
     loss = denoising_loss(prior, batch, c.expand(2, -1) + 0.1, torch.tensor([100, 400]), noise)
     loss.backward()
-    assert float(loss) == pytest.approx(0.4980949, rel=1e-4)
+    assert float(loss.detach()) == pytest.approx(0.4980949, rel=1e-4)
     assert float(c.grad.norm()) == pytest.approx(0.2300199, rel=1e-3)
 
 
