@@ -16,8 +16,7 @@ time grows super-linearly with kernel size.
 
 import taichi as ti
 
-N_BOX = 2  # static colliders per scene (balancing stick / landing target / hurdle need one)
-N_ACT = 16  # actuator groups
+from diffusebot_cli.sim.constants import MAX_BOXES, MAX_GROUPS, WALL_NODES
 
 
 @ti.func
@@ -75,13 +74,13 @@ class Kernels:
         self.grid_v_out = vec((S, g_cap))
         # mass of each node that touches the ground, each particle's weighted by its contact (``p2g``)
         self.grid_contact = ti.field(float, shape=(S, g_cap), needs_grad=True)
-        self.act = ti.field(float, shape=N_ACT, needs_grad=True)
+        self.act = ti.field(float, shape=MAX_GROUPS, needs_grad=True)
         # per-particle material, differentiable for design optimisation (baseline representations)
         self.mass = ti.field(float, shape=n_cap, needs_grad=True)
         self.mu = ti.field(float, shape=n_cap, needs_grad=True)
         self.lam = ti.field(float, shape=n_cap, needs_grad=True)
         # weight of each actuator group in a particle's muscle (one-hot for a robotized robot)
-        self.act_w = ti.Vector.field(N_ACT, float, shape=n_cap, needs_grad=True)
+        self.act_w = ti.Vector.field(MAX_GROUPS, float, shape=n_cap, needs_grad=True)
         # d loss / d a_p(t) of each particle over a frame's substeps (see ``stress_adjoint``)
         self.act_dot = ti.field(float, shape=n_cap)
         self.glued = ti.field(ti.i32, shape=n_cap)
@@ -90,8 +89,8 @@ class Kernels:
         self.origin = ti.Vector.field(3, float, shape=())
         self.dims = ti.Vector.field(3, ti.i32, shape=())
         self.gravity = ti.Vector.field(3, float, shape=())
-        self.box_c = ti.Vector.field(3, float, shape=N_BOX)
-        self.box_h = ti.Vector.field(3, float, shape=N_BOX)
+        self.box_c = ti.Vector.field(3, float, shape=MAX_BOXES)
+        self.box_h = ti.Vector.field(3, float, shape=MAX_BOXES)
         self.n_box = ti.field(ti.i32, shape=())
         # scalars: dx, dt, p_vol, friction, strength; the ground's node row and height, and half
         # a particle spacing (a resting particle's centre is that far above the ground)
@@ -107,44 +106,39 @@ class Kernels:
 
     # ---------------------------------------------------------------- host <-> fields
     @ti.kernel
-    def load_state(self, s: ti.i32, n: ti.i32, st: ti.types.ndarray()):
+    def _load(self, x: ti.template(), v: ti.template(), C: ti.template(), F: ti.template(), s: ti.i32, n: ti.i32,
+              st: ti.types.ndarray()):
         for p in range(n):
             for d in ti.static(range(3)):
-                self.x[s, p][d] = st[p, d]
-                self.v[s, p][d] = st[p, 3 + d]
+                x[s, p][d] = st[p, d]
+                v[s, p][d] = st[p, 3 + d]
             for a, b in ti.static(ti.ndrange(3, 3)):
-                self.C[s, p][a, b] = st[p, 6 + 3 * a + b]
-                self.F[s, p][a, b] = st[p, 15 + 3 * a + b]
+                C[s, p][a, b] = st[p, 6 + 3 * a + b]
+                F[s, p][a, b] = st[p, 15 + 3 * a + b]
 
     @ti.kernel
-    def store_state(self, s: ti.i32, n: ti.i32, st: ti.types.ndarray()):
+    def _store(self, x: ti.template(), v: ti.template(), C: ti.template(), F: ti.template(), s: ti.i32, n: ti.i32,
+               st: ti.types.ndarray()):
         for p in range(n):
             for d in ti.static(range(3)):
-                st[p, d] = self.x[s, p][d]
-                st[p, 3 + d] = self.v[s, p][d]
+                st[p, d] = x[s, p][d]
+                st[p, 3 + d] = v[s, p][d]
             for a, b in ti.static(ti.ndrange(3, 3)):
-                st[p, 6 + 3 * a + b] = self.C[s, p][a, b]
-                st[p, 15 + 3 * a + b] = self.F[s, p][a, b]
+                st[p, 6 + 3 * a + b] = C[s, p][a, b]
+                st[p, 15 + 3 * a + b] = F[s, p][a, b]
 
-    @ti.kernel
-    def load_state_grad(self, s: ti.i32, n: ti.i32, st: ti.types.ndarray()):
-        for p in range(n):
-            for d in ti.static(range(3)):
-                self.x.grad[s, p][d] = st[p, d]
-                self.v.grad[s, p][d] = st[p, 3 + d]
-            for a, b in ti.static(ti.ndrange(3, 3)):
-                self.C.grad[s, p][a, b] = st[p, 6 + 3 * a + b]
-                self.F.grad[s, p][a, b] = st[p, 15 + 3 * a + b]
+    # the packed (N, STATE_DIM) state of slot s, and its gradient, to and from the fields
+    def load_state(self, s: int, n: int, st) -> None:
+        self._load(self.x, self.v, self.C, self.F, s, n, st)
 
-    @ti.kernel
-    def store_state_grad(self, s: ti.i32, n: ti.i32, st: ti.types.ndarray()):
-        for p in range(n):
-            for d in ti.static(range(3)):
-                st[p, d] = self.x.grad[s, p][d]
-                st[p, 3 + d] = self.v.grad[s, p][d]
-            for a, b in ti.static(ti.ndrange(3, 3)):
-                st[p, 6 + 3 * a + b] = self.C.grad[s, p][a, b]
-                st[p, 15 + 3 * a + b] = self.F.grad[s, p][a, b]
+    def store_state(self, s: int, n: int, st) -> None:
+        self._store(self.x, self.v, self.C, self.F, s, n, st)
+
+    def load_state_grad(self, s: int, n: int, st) -> None:
+        self._load(self.x.grad, self.v.grad, self.C.grad, self.F.grad, s, n, st)
+
+    def store_state_grad(self, s: int, n: int, st) -> None:
+        self._store(self.x.grad, self.v.grad, self.C.grad, self.F.grad, s, n, st)
 
     @ti.kernel
     def load_materials(
@@ -161,7 +155,7 @@ class Kernels:
             self.mass[p] = mass[p]
             self.mu[p] = mu[p]
             self.lam[p] = lam[p]
-            for j in ti.static(range(N_ACT)):
+            for j in ti.static(range(MAX_GROUPS)):
                 self.act_w[p][j] = act_w[p, j]
             self.glued[p] = glued[p]
             for d in ti.static(range(3)):
@@ -174,7 +168,7 @@ class Kernels:
             out[p, 0] = self.mass.grad[p]
             out[p, 1] = self.mu.grad[p]
             out[p, 2] = self.lam.grad[p]
-            for j in ti.static(range(N_ACT)):
+            for j in ti.static(range(MAX_GROUPS)):
                 out[p, 3 + j] = self.act_w.grad[p][j]
 
     @ti.kernel
@@ -191,13 +185,13 @@ class Kernels:
             self.grid_m.grad[s, i] = 0.0
             self.grid_contact.grad[s, i] = 0.0
             self.grid_v_out.grad[s, i] = ti.Vector.zero(float, 3)
-        for a in range(N_ACT):
+        for a in range(MAX_GROUPS):
             self.act.grad[a] = 0.0
         for p in range(n):
             self.mass.grad[p] = 0.0
             self.mu.grad[p] = 0.0
             self.lam.grad[p] = 0.0
-            self.act_w.grad[p] = ti.Vector.zero(float, N_ACT)
+            self.act_w.grad[p] = ti.Vector.zero(float, MAX_GROUPS)
             self.act_dot[p] = 0.0
 
     # ---------------------------------------------------------------- one substep
@@ -220,7 +214,7 @@ class Kernels:
             # SoftZoo muscle: tau += s a(t) (F d)(F d)^T along the fibre d, with a particle's
             # actuation a(t) = sum_j w_pj a_j(t) over the groups (w one-hot unless designed)
             a = 0.0
-            for j in ti.static(range(N_ACT)):
+            for j in ti.static(range(MAX_GROUPS)):
                 a += self.act_w[p][j] * self.act[j]
             Fd = F @ self.fibre[p]
             tau += self.strength[None] * a * Fd.outer_product(Fd)
@@ -289,7 +283,7 @@ class Kernels:
                     share = ti.min(1.0, 2.0 * self.grid_contact[s, I] / m)
                     v += share * (_coulomb(v, ti.Vector([0.0, 1.0, 0.0]), mu) - v)
                 node = self.origin[None] + ti.Vector([i, j, k]) * dx
-                for b in ti.static(range(N_BOX)):
+                for b in ti.static(range(MAX_BOXES)):
                     if b < self.n_box[None]:
                         q = ti.abs(node - self.box_c[b]) - self.box_h[b]
                         if q.max() <= 1e-3 * dx:  # tolerance: faces on grid nodes count as inside
@@ -312,9 +306,9 @@ class Kernels:
                 # domain walls: free slip, nothing leaves the box
                 for d in ti.static(range(3)):
                     idx_d = ti.Vector([i, j, k])[d]
-                    if idx_d < 3 and v[d] < 0:
+                    if idx_d < WALL_NODES and v[d] < 0:
                         v[d] = 0.0
-                    if idx_d >= dims[d] - 3 and v[d] > 0:
+                    if idx_d >= dims[d] - WALL_NODES and v[d] > 0:
                         v[d] = 0.0
                 out = v
             self.grid_v_out[s, I] = out
@@ -373,7 +367,7 @@ class Kernels:
             g = (-self.dt[None] * self.p_vol[None] * 4.0 * inv_dx * inv_dx) * g_aff  # d loss / d tau
             g_sym = g + g.transpose()
             a = 0.0
-            for j in ti.static(range(N_ACT)):
+            for j in ti.static(range(MAX_GROUPS)):
                 a += self.act_w[p][j] * self.act[j]
             d = self.fibre[p]
             Fd = F @ d
@@ -392,7 +386,7 @@ class Kernels:
         # a_p = sum_j w_pj a_j: d/da_j = sum_p w_pj act_dot_p, d/dw_pj = act_dot_p a_j
         ti.loop_config(serialize=True)
         for p in range(n):
-            for j in ti.static(range(N_ACT)):
+            for j in ti.static(range(MAX_GROUPS)):
                 self.act.grad[j] += self.act_w[p][j] * self.act_dot[p]
                 self.act_w.grad[p][j] += self.act_dot[p] * self.act[j]
 

@@ -29,9 +29,8 @@ import numpy as np
 import torch
 
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.sim.constants import MAX_BOXES, MAX_GROUPS, STATE_DIM, WALL_NODES
 
-STATE_DIM = 24  # x(3) v(3) C(9) F(9) per particle, packed row-major
-MAX_GROUPS = 16  # actuator groups the kernels hold (``_kernels.N_ACT``)
 _DTYPES = {"f32": (np.float32, torch.float32), "f64": (np.float64, torch.float64)}
 _RUNTIME: dict = {}
 _SOLVERS: dict = {}
@@ -136,7 +135,7 @@ class Scene:
     """Everything about a rollout that is not a particle: grid box, time step, boundaries.
 
     ``lower`` is the grid origin and ``dims`` the node count per axis; the ground is the plane
-    ``y = ground_y`` (it must lie on a grid node); nodes within 3 of each face are walls.
+    ``y = ground_y`` (it must lie on a grid node); nodes within ``WALL_NODES`` (3) of each face are walls.
     """
 
     lower: np.ndarray
@@ -169,7 +168,7 @@ class Scene:
         upper: Sequence[float],
         dx: float,
         ground_y: float = 0.0,
-        pad: int = 3,
+        pad: int = WALL_NODES,
         **kw,
     ) -> Scene:
         """A grid box covering ``[lower, upper]`` plus ``pad`` wall cells, ground on a node."""
@@ -298,8 +297,8 @@ class Simulation:
             raise SimulationError("the robot has no particles")
         if particles.n_actuators > MAX_GROUPS:
             raise SimulationError(f"at most {MAX_GROUPS} actuator groups are supported, got {particles.n_actuators}")
-        if len(scene.colliders) > 2:
-            raise SimulationError(f"at most 2 box colliders per scene, got {len(scene.colliders)}")
+        if len(scene.colliders) > MAX_BOXES:
+            raise SimulationError(f"at most {MAX_BOXES} box colliders per scene, got {len(scene.colliders)}")
         self.scene, self.particles = scene, particles
         self.np_dtype, self.torch_dtype = _DTYPES[_RUNTIME["dtype"]]
         self.solver = _solver_for(particles.n, scene.n_cells, scene.substeps)

@@ -16,8 +16,9 @@ import torch
 from diffusebot_cli.artifacts import read_artifact, write_artifact
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
+from diffusebot_cli.sim.constants import MAX_GROUPS
 from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
-from diffusebot_cli.sim.mpm import MAX_GROUPS, Trajectory
+from diffusebot_cli.sim.mpm import Trajectory
 from diffusebot_cli.sim.render import RolloutRenderer, write_video
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
