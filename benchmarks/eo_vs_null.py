@@ -60,6 +60,7 @@ def main() -> None:
                 scores = run.sample_scores(task, c)
                 r = paired(scores, null)
                 runs[seed] = {"scores": scores, "vs_null": r, "eo_wall_s": eo_wall, "history": state.history,
+                              "embedding": [float(v) for v in c],
                               "norm": float(np.linalg.norm(c))}
                 print(f"{task} EO seed {seed}: mean {np.mean(scores):.5f}; EO - null {describe(r)} "
                       f"(EO run {eo_wall:.0f} s)", flush=True)
