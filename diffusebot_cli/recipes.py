@@ -22,7 +22,7 @@ import yaml
 from diffusebot_cli.errors import RecipeError
 
 RECIPE_DIR = Path(__file__).resolve().parent.parent / "recipes"
-PROFILES = ("quick", "paper")
+PROFILES = ("quick", "standard", "paper")
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
 
 

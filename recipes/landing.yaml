@@ -59,3 +59,31 @@ profiles:
       kappa: 1.0e+4
       gamma: 0.0
       renorm_scale: 10.0
+  standard:
+    # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k and batch:
+    # EO beat the null condition on crawling in 3 of 3 runs by its mean (2 significant) where quick did in 1 of 3
+    # (docs/RESULTS.md); about 8 min per EO run on 2 cores. Co-design as quick (Table 4's K = 5, delta_t = 50
+    # would cost 4.5x per sample).
+    sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
+    baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
+    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
+    prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
+    embed_opt:
+      # 6 epochs x 24 samples: about 144 robotize + simulate evaluations
+      epochs: 6
+      buffer_size: 24
+      min_buffer_size: 24
+      samples_per_epoch: 24
+      train_iters_per_epoch: 4
+      top_k: 6
+      batch_size: 6
+      learning_rate: 0.05
+    codesign:
+      t_max: 150
+      t_min: 0
+      delta_t: 50
+      mcmc_steps: 2
+      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      kappa: 1.0e+4
+      gamma: 0.0
+      renorm_scale: 10.0

@@ -11,7 +11,7 @@ from diffusebot_cli.recipes import TASKS, describe, load_recipe, recipe_from_dic
 
 
 @pytest.mark.parametrize("task", TASKS)
-@pytest.mark.parametrize("profile", ["quick", "paper"])
+@pytest.mark.parametrize("profile", ["quick", "standard", "paper"])
 def test_every_recipe_loads_and_round_trips(task, profile):
     recipe = load_recipe(task, profile)
     assert recipe.task == task and recipe.sim.frames == 100 and recipe.sim.substeps == 17
