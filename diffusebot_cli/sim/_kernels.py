@@ -315,8 +315,9 @@ class Kernels:
 
     @ti.kernel
     def g2p(self, s: ti.i32, n: ti.i32):
-        # serial: the gather's adjoint is a scatter into the grid gradients, where float CAS loops
-        # cost more than the lost parallelism (g2p.grad 43 -> ms per frame here)
+        # serial: Taichi's generated adjoint of this gather was a scatter into the grid gradients
+        # whose float CAS loops cost more than the lost parallelism; the adjoint is written out now
+        # (``g2p_adjoint``) and the forward has not been re-measured in parallel since
         ti.loop_config(serialize=True)
         for p in range(n):
             dims = self.dims[None]
