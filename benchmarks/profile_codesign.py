@@ -1,0 +1,46 @@
+"""Where one co-design sample's CPU time goes (the performance issue's "profile one co-design step").
+
+Usage: python benchmarks/profile_codesign.py [--task crawling] [--profile quick] [--seed 0] [--top 25]
+Runs ``codesign_for_task`` for one sample in this process (no workers) under cProfile and prints
+the functions with the largest cumulative time, and the number of Taichi kernel launches. cProfile
+inflates the cost of every Python call, the kernel launches' Python side most of all: read the
+shares, not the absolute times.
+"""
+
+import argparse
+import cProfile
+import pstats
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from diffusebot_cli.prior.generate import task_embedding_path
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.codesign import codesign_for_task
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--task", default="crawling")
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--top", type=int, default=25)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    recipe = load_recipe(args.task, args.profile)
+    cond = np.load(task_embedding_path(args.task))
+    profiler = cProfile.Profile()
+    with tempfile.TemporaryDirectory() as tmp:
+        profiler.enable()
+        codesign_for_task(recipe, Path(tmp) / "design.h5", cond=cond, n=1, seed=args.seed, workers=0)
+        profiler.disable()
+    stats = pstats.Stats(profiler)
+    launches = sum(v[1] for k, v in stats.stats.items() if k[2] == "launch_kernel" and "taichi" in k[0])
+    print(f"Taichi kernel launches: {launches}")
+    stats.sort_stats("cumulative").print_stats(args.top)
+
+
+if __name__ == "__main__":
+    main()
