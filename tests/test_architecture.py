@@ -25,15 +25,11 @@ def test_no_import_cycles():
     assert cycles == []
 
 
-# stage modules that still print, show progress or draw (docs/ARCHITECTURE.md, "Still to move"):
-# none since the runs/ layer took the last of them; the set may only shrink
-STILL_TO_MOVE: set[str] = set()
-
-
 def test_stage_modules_do_not_print_or_draw():
+    # what prints, shows progress or draws lives in runs/ (docs/ARCHITECTURE.md, "The orchestration layer")
     graph = _graph()
     stages = tuple(f"diffusebot_cli.{s}." for s in ("prior", "robotize", "sim", "design", "export", "shapes"))
     offenders = {m for m in graph.modules if m.startswith(stages)
                  and any(b.split(".")[0] in ("rich", "typer", "matplotlib") or b == "diffusebot_cli.console"
                          for b in graph.find_modules_directly_imported_by(m))}
-    assert offenders == STILL_TO_MOVE
+    assert offenders == set()

@@ -42,7 +42,6 @@ class EvalResult:
     message: str = ""
 
 
-
 def robot_spec(robot: Robot) -> RobotSpec:
     return RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness, robot.fill)
 

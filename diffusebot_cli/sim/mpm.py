@@ -332,13 +332,13 @@ class Simulation:
             p.mass.astype(f),
             (p.mu * p.fill).astype(f),
             (p.lam * p.fill).astype(f),
-            (self._actuation_weights() * p.fill[:, None]).astype(f),
+            (self.actuation_weights() * p.fill[:, None]).astype(f),
             p.glued.astype(np.int32),
             np.ascontiguousarray(p.fibre.astype(f)),
         )
         s.owner = self
 
-    def _actuation_weights(self) -> np.ndarray:
+    def actuation_weights(self) -> np.ndarray:
         """(N, MAX_GROUPS) weight of each actuator group in each particle's muscle."""
         w = np.zeros((self.n, MAX_GROUPS))
         if self._act_w is not None:

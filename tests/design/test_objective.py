@@ -47,7 +47,6 @@ def test_objective_gradient_reaches_the_sample_and_the_controller():
     assert any(g.abs().sum() > 0 for g in grads)
 
 
-
 def test_fill_gradient_matches_rebuilt_robots():
     # float64 needs its own process (Taichi picks its float type once): tests/design/f64_fill_check.py
     env = dict(os.environ, PYTHONPATH=str(REPO))

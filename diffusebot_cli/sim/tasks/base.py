@@ -86,9 +86,7 @@ class Episode:
         rows, and their mirror's, multiplied by ``ratio`` (n_robot,): all four scale with a
         particle's fill, so ``ratio = fill / fill.detach()`` carries d/dfill at unchanged values."""
         p, n = self.sim.particles, self.n_robot
-        weights = np.zeros((p.n, p.n_actuators))
-        on = p.actuator >= 0
-        weights[np.flatnonzero(on), p.actuator[on]] = 1.0
+        weights = self.sim.actuation_weights()[:, : p.n_actuators]
         base = torch.from_numpy(np.concatenate([p.mass[:, None], p.mu[:, None], p.lam[:, None], weights], axis=1))
         ratio = ratio.to(base.dtype)
         copies = 2 if self.mirror_x is not None else 1
@@ -219,8 +217,8 @@ def placement_jacobian(task: Task, robot: RobotSpec, recipe: Any) -> tuple[np.nd
 
     Placement is piecewise affine in :func:`solid_bounds`, which moves only with the particles that
     attain a bound, so a one-sided difference on those few particles is its derivative. Returns
-    ``(index (k,), jacobian (k, 3))``. Held constant, this term of the design gradient was twice the
-    size of the rest, and of the opposite sign, on a crawling sample (docs/RESULTS.md).
+    ``(index (k,), jacobian (k, 3))``. Without this term the crawling gradient of
+    ``tests/design/f64_fill_check.py`` had the wrong sign (docs/RESULTS.md).
     """
     h = spacing_of(recipe)
     reach = (robot.fill[:, None] - 0.5) * h
