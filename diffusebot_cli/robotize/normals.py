@@ -75,6 +75,24 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarr
     return normals
 
 
+def signed_pca_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
+    """Each point's :func:`centroid_normals` vector projected onto its PCA normal (:func:`pca_normals`),
+    scaled to unit mean length, instead of a spanning-tree walk's orientation.
+
+    Where a thin leg's two faces share neighbourhoods the walk can flip a patch inward and leave
+    the field open; the centroid vector of a thin part still points out of it, and the PCA
+    direction keeps the surface's own orientation. The projection ``n n^T v`` does not depend on
+    the PCA normal's arbitrary sign and fades where the two disagree, so it moves continuously
+    with the points (a sign taken from ``n . v`` flipped under 1e-4 of noise). On 12 samples of the
+    shipped crawling embedding the walk left 6 open and the centroid fallback's solid lay within 2
+    spacings of about half of their points (docs/RESULTS.md).
+    """
+    normals, _ = pca_normals(points, k)
+    outward = centroid_normals(points, 2 * k)
+    projected = normals * np.einsum("ij,ij->i", normals, outward)[:, None]
+    return projected / max(np.linalg.norm(projected, axis=1).mean(), 1e-300)
+
+
 def stray_mask(points: np.ndarray, k: int, z_max: float) -> np.ndarray:
     """Points far from the rest: the mean distance to their k nearest neighbours has a robust
     z-score (median and MAD over the cloud) above ``z_max``. Diffusion samples carry such strays

@@ -1,7 +1,7 @@
 """Point cloud (a diffusion sample x0_hat) -> robot: the full robotizing of paper Sec. 2.3.
 
-drop far strays -> normalise into the workspace -> PCA normals (neighbourhood-centroid normals
-for blurred blobs where those leave the surface open) -> DPSR -> Shape-As-Points (modified Chamfer;
+drop far strays -> normalise into the workspace -> PCA normals (where those leave the surface
+open: PCA normals signed by the neighbourhood centroid, then centroid normals for blurred blobs) -> DPSR -> Shape-As-Points (modified Chamfer;
 ``robotize.sap_iterations``, 0 at the quick profile) -> marching cubes, largest component ->
 particles on the lattice, each with the share of its cell the solid fills -> k-means actuators.
 The returned :class:`Robot` keeps the source points and the normalisation, which is all that
@@ -18,7 +18,7 @@ import trimesh
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.dpsr import interpolate
-from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, stray_mask
+from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, signed_pca_normals, stray_mask
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.robot import Robot, SurfaceFit, build_robot, particle_spacing
 from diffusebot_cli.robotize.sap import ReconstructionError, shape_as_points
@@ -44,7 +44,7 @@ def check_points(points: np.ndarray, where: str) -> np.ndarray:
     return points
 
 
-NORMALS = ("pca", "centroid")
+NORMALS = ("pca", "signed_pca", "centroid")
 
 
 def robotize_points(
@@ -64,8 +64,8 @@ def robotize_points(
         ``sim`` (particle spacing, stiffness).
     where : names the input in error messages.
     progress : optional callable advanced once per SAP iteration.
-    normals : the normal estimator tried first, ``pca`` or ``centroid``; the other is the fallback
-        when the reconstructed field leaks. The robot records the one used.
+    normals : the normal estimator tried first, one of :data:`NORMALS`; the others follow in their
+        order when the reconstructed field leaks. The robot records the one used.
 
     Returns
     -------
@@ -99,6 +99,8 @@ def robotize_points(
 
     estimators = {
         "pca": lambda: estimate_normals(local, cfg.normal_neighbours),
+        # for thin legs, where the spanning-tree walk flips a patch inward and the field leaks
+        "signed_pca": lambda: signed_pca_normals(local, cfg.normal_neighbours),
         # for a blurred, volume-filling sample, where PCA normals disagree and the field leaks out
         # of the grid: neighbourhood-centroid normals orient such a blob outward
         "centroid": lambda: centroid_normals(local, 2 * cfg.normal_neighbours),
@@ -108,6 +110,7 @@ def robotize_points(
     for name in tried:
         try:
             result, used = fit(estimators[name]()), name
+            check_span(result.mesh.vertices, target)
             break
         except ReconstructionError as exc:
             if name == tried[-1]:
@@ -121,6 +124,21 @@ def robotize_points(
                                res=cfg.grid_resolution, sigma=cfg.dpsr_sigma, length=float(length),
                                spacing=particle_spacing(recipe))
     return robot
+
+
+# A rebuilt solid shorter than this share of its sample's longest extent has lost most of it: on
+# landing, embedding optimisation drew noisy sticks a few DPSR cells thick whose solid kept 28-78%
+# of their length, 8-22 particles that scored above every whole robot. 44 prior samples (null and
+# shipped conditions) spanned 0.95-1.16 of theirs.
+MIN_SPAN = 0.85
+
+
+def check_span(vertices: np.ndarray, points: np.ndarray) -> None:
+    """Raise :class:`ReconstructionError` when the solid's longest extent is under ``MIN_SPAN`` of the points'."""
+    span = float(np.ptp(np.asarray(vertices), axis=0).max() / np.ptp(np.asarray(points), axis=0).max())
+    if span < MIN_SPAN:
+        raise ReconstructionError(f"the rebuilt solid spans {span:.0%} of the sample's length (need {MIN_SPAN:.0%}): "
+                                  "the sample is thinner than the DPSR grid resolves")
 
 
 def field_depth(phi: np.ndarray, length: float):

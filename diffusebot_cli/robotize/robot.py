@@ -49,7 +49,7 @@ class Robot:
     source_points: np.ndarray | None = None  # (P, 3) float32, source frame
     normalisation_center: np.ndarray = field(default_factory=lambda: np.zeros(3))
     normalisation_scale: float = 1.0
-    normal_estimator: str = ""  # robotize_points: the normal estimator used ("pca" or "centroid")
+    normal_estimator: str = ""  # robotize_points: the normal estimator used (points.NORMALS)
     core_mask: np.ndarray | None = None  # robotize_points: the source points the normalisation was fitted to
     fill: np.ndarray | None = None  # (N,) float32 share of its lattice cell each particle fills; ones when None
     surface: SurfaceFit | None = None  # robotize_points: the DPSR fit the fill was read from

@@ -135,10 +135,10 @@ def soft_solidify(
 
     A lattice point at signed depth ``d`` below the surface fills ``clip(1/2 + d / spacing, 0, 1)``
     of its cell (1/2 on the surface, the share a plane through it leaves inside). Candidates are the
-    points inside the mesh (ray parity) and their 26 lattice neighbours, so a separate shell of the
-    field (a speck the mesh's largest component dropped) adds nothing. The particle count is
-    checked on the part-filled set: a thin plate with fewer than ``min_particles`` sites inside it
-    still has enough particles around them.
+    points inside the mesh (ray parity), the points nearest its vertices, and their 26 lattice
+    neighbours, so a separate shell of the field (a speck the mesh's largest component dropped) adds
+    nothing. The particle count is checked on the part-filled set: a thin plate with fewer than
+    ``min_particles`` sites inside it, or none, still has enough particles around it.
 
     Parameters
     ----------
@@ -162,6 +162,10 @@ def soft_solidify(
     ijk = np.rint((lattice - origin) / spacing).astype(np.int64)
     grid = np.zeros(ijk.max(axis=0) + 1, dtype=bool)
     grid[tuple(ijk[inside].T)] = True
+    # and the site nearest each surface vertex: a plate thinner than a spacing can lie between two
+    # lattice planes with no site inside it (landing's embedding optimisation drove samples there)
+    surface = np.rint((np.asarray(mesh.vertices, np.float64) - origin) / spacing).astype(np.int64)
+    grid[tuple(np.clip(surface, 0, np.array(grid.shape) - 1).T)] = True
     near = binary_dilation(grid, structure=np.ones((3, 3, 3), bool))[tuple(ijk.T)]
     fill = np.zeros(len(lattice))
     fill[near] = np.clip(0.5 + np.asarray(depth(lattice[near]), np.float64) / spacing, 0.0, 1.0)

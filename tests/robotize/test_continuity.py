@@ -117,3 +117,15 @@ def test_a_plate_with_few_sites_inside_still_fills_with_part_filled_particles():
     pos, fill = soft_solidify(plate, H, lambda p: _box_depth(half)(p - [0, 0.5 * H, 0]))
     # the linear rule fills a plate thinner than a spacing by 1/2 + t / 2h (0.8 here, for 0.6): 48% over
     assert len(pos) >= 8 and abs(fill.sum() * H**3 / np.prod(2 * half) - 1) < 0.5
+
+
+def test_a_plate_between_two_lattice_planes_fills_the_sites_on_both_sides():
+    """At 24 samples per epoch, landing's embedding optimisation drew plates with no lattice site
+    inside them: 9 of 20 final samples were refused. A plate 0.6 spacings thick between the planes
+    y = H/2 and y = 3H/2 leaves both planes 0.2 spacings outside, so each fills 0.3 of its cells:
+    together exactly the plate's volume."""
+    half = np.array([0.01, 0.3 * H, 0.01])
+    plate = trimesh.creation.box(2 * half).apply_translation([0, H, 0])
+    pos, fill = soft_solidify(plate, H, lambda p: _box_depth(half)(p - [0, H, 0]))
+    assert set(np.round(pos[:, 1] / H, 6)) == {0.5, 1.5}
+    assert abs(fill.sum() * H**3 / np.prod(2 * half) - 1) < 0.05
