@@ -110,7 +110,7 @@ def robotize_points(
     for name in tried:
         try:
             result, used = fit(estimators[name]()), name
-            check_span(result.mesh.vertices, target)
+            check_volume(abs(result.mesh.volume) * length**3, workspace)
             break
         except ReconstructionError as exc:
             if name == tried[-1]:
@@ -126,19 +126,20 @@ def robotize_points(
     return robot
 
 
-# A rebuilt solid shorter than this share of its sample's longest extent has lost most of it: on
-# landing, embedding optimisation drew noisy sticks a few DPSR cells thick whose solid kept 28-78%
-# of their length, 8-22 particles that scored above every whole robot. 44 prior samples (null and
-# shipped conditions) spanned 0.95-1.16 of theirs.
-MIN_SPAN = 0.85
+# A rebuilt solid under this share of the workspace's volume is a speck left of a sample DPSR did
+# not resolve: on landing, embedding optimisation drew noisy sticks a few DPSR cells thick whose
+# solids kept 0.05-0.13% of the workspace (8-22 particles at the quick profile) and scored above
+# every whole robot. Prior samples under the null and the shipped conditions of crawling, landing
+# and hurdling filled 2-60% of it.
+MIN_VOLUME_SHARE = 0.005
 
 
-def check_span(vertices: np.ndarray, points: np.ndarray) -> None:
-    """Raise :class:`ReconstructionError` when the solid's longest extent is under ``MIN_SPAN`` of the points'."""
-    span = float(np.ptp(np.asarray(vertices), axis=0).max() / np.ptp(np.asarray(points), axis=0).max())
-    if span < MIN_SPAN:
-        raise ReconstructionError(f"the rebuilt solid spans {span:.0%} of the sample's length (need {MIN_SPAN:.0%}): "
-                                  "the sample is thinner than the DPSR grid resolves")
+def check_volume(volume: float, workspace: np.ndarray) -> None:
+    """Raise :class:`ReconstructionError` for a solid under ``MIN_VOLUME_SHARE`` of the workspace."""
+    share = volume / float(np.prod(workspace))
+    if share < MIN_VOLUME_SHARE:
+        raise ReconstructionError(f"the rebuilt solid fills {share:.2%} of the workspace (need {MIN_VOLUME_SHARE:.1%}): "
+                                  "most of the sample is thinner than the DPSR grid resolves")
 
 
 def field_depth(phi: np.ndarray, length: float):
