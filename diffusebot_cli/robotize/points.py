@@ -128,10 +128,10 @@ def robotize_points(
 
 # A rebuilt solid under this share of the workspace's volume is a speck left of a sample DPSR did
 # not resolve: on landing, embedding optimisation drew noisy sticks a few DPSR cells thick whose
-# solids kept 0.05-0.13% of the workspace (8-22 particles at the quick profile) and scored above
-# every whole robot. Prior samples under the null and the shipped conditions of crawling, landing
-# and hurdling filled 2-60% of it.
-MIN_VOLUME_SHARE = 0.005
+# solids kept 0.04-0.13% of the workspace (8-22 particles at the quick profile) and scored above
+# every whole robot. The thinnest whole robots measured, balancing's rods from its shipped
+# condition, fill 0.3-5%; crawling, landing and hurdling samples 2-60% (docs/RESULTS.md).
+MIN_VOLUME_SHARE = 0.002
 
 
 def check_volume(volume: float, workspace: np.ndarray) -> None:
