@@ -111,6 +111,7 @@ def robotize_points(
         try:
             result, used = fit(estimators[name]()), name
             check_volume(abs(result.mesh.volume) * length**3, workspace)
+            check_bloat(result.mesh.vertices, target, 4 * particle_spacing(recipe) / length)
             break
         except ReconstructionError as exc:
             if name == tried[-1]:
@@ -140,6 +141,15 @@ def check_volume(volume: float, workspace: np.ndarray) -> None:
     if share < MIN_VOLUME_SHARE:
         raise ReconstructionError(f"the rebuilt solid fills {share:.2%} of the workspace (need {MIN_VOLUME_SHARE:.1%}): "
                                   "most of the sample is thinner than the DPSR grid resolves")
+
+
+def check_bloat(vertices: np.ndarray, points: np.ndarray, margin: float) -> None:
+    """Raise :class:`ReconstructionError` when the solid overshoots the points' bounding box by more
+    than ``margin`` (same units) along an axis: centroid-signed PCA normals of a single flat sheet
+    are noise, and closed a blob half the workspace thick around it."""
+    excess = float((np.ptp(np.asarray(vertices), axis=0) - np.ptp(np.asarray(points), axis=0)).max())
+    if excess > margin:
+        raise ReconstructionError(f"the rebuilt solid overshoots the sample by {excess / margin * 4:.1f} particle spacings")
 
 
 def field_depth(phi: np.ndarray, length: float):
