@@ -27,22 +27,34 @@ def neighbourhood(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     return nbr, w / w.sum(axis=1, keepdims=True)
 
 
+def weighted_covariance(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eigen-decomposition of each point's weighted k-neighbourhood covariance (:func:`neighbourhood`).
+
+    Returns
+    -------
+    values : (P, 3) ascending eigenvalues.
+    vectors : (P, 3, 3) matching unit eigenvectors as columns.
+    neighbours : (P, 2k) int64 indices of each point's neighbours (itself first).
+    """
+    points = np.asarray(points, dtype=np.float64)
+    # the weights fade towards the k-th neighbour: twice the neighbours cover about the k of plain PCA
+    nbr, w = neighbourhood(points, 2 * k)
+    local = points[nbr] - np.einsum("pk,pki->pi", w, points[nbr])[:, None, :]
+    values, vectors = np.linalg.eigh(np.einsum("pk,pki,pkj->pij", w, local, local))
+    return values, vectors, nbr
+
+
 def pca_normals(points: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
     """Unoriented unit normals: the least-variance direction of each point's weighted
-    k-neighbourhood (:func:`neighbourhood`).
+    k-neighbourhood (:func:`weighted_covariance`).
 
     Returns
     -------
     normals : (P, 3) float64.
     neighbours : (P, k) int64 indices of each point's neighbours (itself first).
     """
-    points = np.asarray(points, dtype=np.float64)
-    # the weights fade towards the k-th neighbour: twice the neighbours cover about the k of plain PCA
-    nbr, w = neighbourhood(points, 2 * k)
-    local = points[nbr] - np.einsum("pk,pki->pi", w, points[nbr])[:, None, :]
-    cov = np.einsum("pk,pki,pkj->pij", w, local, local)
-    _, vecs = np.linalg.eigh(cov)  # ascending eigenvalues
-    return vecs[:, :, 0], nbr[:, :k]
+    _, vectors, nbr = weighted_covariance(points, k)
+    return vectors[:, :, 0], nbr[:, :k]
 
 
 def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarray) -> np.ndarray:
@@ -76,20 +88,25 @@ def orient_normals(points: np.ndarray, normals: np.ndarray, neighbours: np.ndarr
 
 
 def signed_pca_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
-    """Each point's :func:`centroid_normals` vector projected onto its PCA normal (:func:`pca_normals`),
-    scaled to unit mean length, instead of a spanning-tree walk's orientation.
+    """Each point's :func:`centroid_normals` vector ``v`` projected onto its neighbourhood's
+    least-variance directions, ``(lambda_min^2 C^-2) v`` with ``C`` the weighted covariance
+    (:func:`weighted_covariance`), scaled to unit mean length: the PCA normal's orientation taken
+    from the centroid vector instead of a spanning-tree walk.
 
     Where a thin leg's two faces share neighbourhoods the walk can flip a patch inward and leave
-    the field open; the centroid vector of a thin part still points out of it, and the PCA
-    direction keeps the surface's own orientation. The projection ``n n^T v`` does not depend on
-    the PCA normal's arbitrary sign and fades where the two disagree, so it moves continuously
-    with the points (a sign taken from ``n . v`` flipped under 1e-4 of noise). On 12 samples of the
-    shipped crawling embedding the walk left 6 open and the centroid fallback's solid lay within 2
-    spacings of about half of their points (docs/RESULTS.md).
+    the field open; the centroid vector of a thin part still points out of it. On a flat patch the
+    projection is ``n n^T v``; on a leg thinner than the neighbourhood, whose two least variances
+    are alike, it keeps v's part across the leg. It is a smooth function of ``C`` and ``v``, so it
+    moves continuously with the points (the bare least-variance direction swaps between the two
+    under 1e-4 of noise there). On 12 samples of the shipped crawling embedding the walk left 6
+    open and the centroid fallback's solid lay within 2 spacings of about half of their points
+    (docs/RESULTS.md).
     """
-    normals, _ = pca_normals(points, k)
+    values, vectors, _ = weighted_covariance(points, k)
     outward = centroid_normals(points, 2 * k)
-    projected = normals * np.einsum("ij,ij->i", normals, outward)[:, None]
+    weights = (values[:, :1] / np.maximum(values, 1e-300)) ** 2
+    along = np.einsum("pij,pi->pj", vectors, outward) * weights
+    projected = np.einsum("pij,pj->pi", vectors, along)
     return projected / max(np.linalg.norm(projected, axis=1).mean(), 1e-300)
 
 
