@@ -203,3 +203,26 @@ def test_run_robotizer_reclusters_when_a_carried_group_would_vanish():
     first.actuator = np.where(first.actuator == 1, 0, first.actuator).astype(np.int32)  # group 1 gone
     second = run(cloud)
     assert np.bincount(second.actuator, minlength=4).min() > 0  # its own k-means labels
+
+
+def test_a_speck_of_its_sample_is_refused_after_every_normal_estimator(monkeypatch):
+    """Embedding optimisation on landing drew noisy sticks whose rebuilt solids kept 0.04-0.13% of
+    the workspace, 8-22 particles that outscored whole robots; robotizing refuses such a speck
+    (here every fit is shrunk to one tenth of its size) with one line naming the share."""
+    import diffusebot_cli.robotize.points as points_module
+
+    fit, shapes = points_module.shape_as_points, []
+
+    def speck(target, normals, **kw):
+        result = fit(target, normals, **kw)
+        centre = result.mesh.vertices.mean(axis=0)
+        result.mesh.vertices = centre + 0.1 * (result.mesh.vertices - centre)
+        shapes.append(1)
+        return result
+
+    monkeypatch.setattr(points_module, "shape_as_points", speck)
+    rng = np.random.default_rng(0)
+    cloud = rng.normal(size=(512, 3))
+    with pytest.raises(DiffusebotError, match=r"fills 0\.\d+% of the workspace \(need 0\.2%\)") as err:
+        robotize_points(cloud / np.linalg.norm(cloud, axis=1, keepdims=True), load_recipe("crawling"))
+    assert len(shapes) == len(points_module.NORMALS) and "\n" not in str(err.value)

@@ -1,0 +1,31 @@
+"""Normal estimators: the centroid-signed PCA normals used where the spanning-tree walk leaks."""
+
+import numpy as np
+
+from diffusebot_cli.robotize.normals import pca_normals, signed_pca_normals
+
+
+def _thin_leg(n=600, radius=0.01, length=0.5, seed=0):
+    """Points on a cylinder much thinner than a 16-neighbourhood, and their outward radial directions."""
+    rng = np.random.default_rng(seed)
+    angle, z = rng.uniform(0, 2 * np.pi, n), rng.uniform(0, length, n)
+    radial = np.c_[np.cos(angle), np.sin(angle), np.zeros(n)]
+    return radial * radius + np.c_[np.zeros((n, 2)), z], radial
+
+
+def test_signed_pca_normals_point_out_of_a_thin_leg():
+    points, radial = _thin_leg()
+    normals = signed_pca_normals(points, 16)
+    inner = np.einsum("ij,ij->i", normals / np.linalg.norm(normals, axis=1, keepdims=True), radial)
+    assert np.mean(inner > 0) > 0.97 and np.median(inner) > 0.9
+
+
+def test_signed_pca_normals_move_in_proportion_to_the_points():
+    """A smooth function of the neighbourhood: noise of 1e-4 of the leg's radius moves each normal
+    by about 0.1 of it, noise ten times as large about ten times as far (a sign taken from the
+    centroid vector would flip whole normals: test_continuity's crawling seed 2 catches that)."""
+    points, _ = _thin_leg()
+    base = signed_pca_normals(points, 16)
+    moved = [np.linalg.norm(signed_pca_normals(points + np.random.default_rng(1).normal(0, eps, points.shape), 16) - base,
+                            axis=1).max() for eps in (1e-6, 1e-5)]
+    assert moved[0] < 5e-3 and 5 < moved[1] / moved[0] < 20
