@@ -69,11 +69,11 @@ profiles:
     embed_opt:
       # 6 epochs x 24 samples: about 144 robotize + simulate evaluations
       epochs: 6
-      buffer_size: 24
+      buffer_size: 600  # Table 3
       min_buffer_size: 24
       samples_per_epoch: 24
       train_iters_per_epoch: 4
-      top_k: 6
+      top_k: 12  # Table 3: this task's top-k
       batch_size: 6
       learning_rate: 0.05
     codesign:

@@ -76,7 +76,7 @@ profiles:
     embed_opt:
       # 6 epochs x 24 samples: about 144 robotize + simulate evaluations
       epochs: 6
-      buffer_size: 24
+      buffer_size: 600  # Table 3
       min_buffer_size: 24
       samples_per_epoch: 24
       train_iters_per_epoch: 4
