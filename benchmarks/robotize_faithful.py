@@ -20,8 +20,8 @@ from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.robotize.robot import particle_spacing
 from diffusebot_cli.robotize.points import robotize_points
+from diffusebot_cli.robotize.robot import particle_spacing
 
 
 def condition(task: str, name: str) -> torch.Tensor | None:

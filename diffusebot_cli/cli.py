@@ -570,7 +570,7 @@ def main() -> None:
     except DiffusebotError as exc:
         if OPTIONS["debug"]:
             raise
-        console.error(str(exc))
+        console.error(exc.for_cli())
         sys.exit(2)
     if code == 130:  # typer turns Ctrl-C into Exit(130), which standalone_mode=False returns
         console.error(INTERRUPTED)

@@ -115,7 +115,7 @@ def optimise_embedding(
     stop_after : stop after this many epochs in this call (a test's stand-in for a kill).
     """
     if mode not in MODES:
-        raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
+        raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")
     cfg = recipe.embed_opt
     cond_dim = model.config.cond_dim
     if state.embedding.shape != (cond_dim,):

@@ -38,7 +38,7 @@ def gripper_assembly(finger: trimesh.Trimesh, positions: np.ndarray, recipe: Rec
     recipe : the gripping recipe (object size, particle spacing).
     """
     if recipe.task != "gripping":
-        raise DiffusebotError(f"--assembly: only the gripping task has an assembly (this design is for '{recipe.task}')")
+        raise DiffusebotError(f"`assembly`: only the gripping task has an assembly (this design is for '{recipe.task}')")
     h = recipe.sim.dx / recipe.sim.particles_per_cell
     lo, hi = positions.min(axis=0), positions.max(axis=0)
     plane = float(hi[0] + recipe.setup.object_size[0] / 2 + h)

@@ -58,7 +58,7 @@ def _table_from_controller(controller, recipe: Recipe, source: str) -> Controlle
     if controller.kind == "mlp":
         raise DiffusebotError(
             f"{source}: the controller is closed-loop (mlp) and needs the simulated state; "
-            "export its actuation from a rollout with --rollout ROLLOUT.h5"
+            "export its actuation from a rollout with `rollout` ROLLOUT.h5"
         )
     with torch.no_grad():
         # Same call as the rollout makes: controller(frame, frame * frame_dt, state); open loop ignores state.
@@ -135,7 +135,7 @@ def write_controller(path: str | os.PathLike, table: ControllerTable) -> Path:
         }
         text = json.dumps(doc, indent=1) + "\n"
     else:
-        raise DiffusebotError(f"{path}: --controller must end in .csv or .json")
+        raise DiffusebotError(f"{path}: `controller` must end in .csv or .json")
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return path

@@ -139,7 +139,7 @@ def _voronoi_edges(
     sites = particle_lattice(lo - spacing, hi + spacing, spacing)
     seeds = sites + rng.uniform(-_JITTER, _JITTER, sites.shape) * spacing
     if len(seeds) < 5:
-        raise DiffusebotError(f"lattice: --spacing-mm {spacing:g} is too coarse for this part (under 5 Voronoi seeds)")
+        raise DiffusebotError(f"lattice: `spacing_mm` {spacing:g} is too coarse for this part (under 5 Voronoi seeds)")
     vor = Voronoi(seeds)
     pairs = []
     for ridge in vor.ridge_vertices:
@@ -212,18 +212,18 @@ def voronoi_lattice(
     """
     progress = progress or _Silent()
     if not beam_mm > 0:
-        raise DiffusebotError(f"--beam-mm must be positive, got {beam_mm:g}")
+        raise DiffusebotError(f"`beam_mm` must be positive, got {beam_mm:g}")
     if not spacing_mm > 2 * beam_mm:
-        raise DiffusebotError(f"--spacing-mm ({spacing_mm:g}) must exceed twice --beam-mm ({beam_mm:g})")
+        raise DiffusebotError(f"`spacing_mm` ({spacing_mm:g}) must exceed twice `beam_mm` ({beam_mm:g})")
     if not shell_mm > 0:
-        raise DiffusebotError(f"--shell-mm must be positive, got {shell_mm:g}")
+        raise DiffusebotError(f"`shell_mm` must be positive, got {shell_mm:g}")
     extent = float(np.ptp(solid.vertices, axis=0).max())
     cell = max(min(shell_mm, spacing_mm) / 2, extent / _MAX_GRID)
     depth, origin = _depth_grid(solid, cell)
     core = _core(depth, origin, cell, shell_mm)
     if core is None:
         raise DiffusebotError(
-            f"lattice: the part is nowhere thicker than twice --shell-mm ({shell_mm:g} mm); no room for a lattice"
+            f"lattice: the part is nowhere thicker than twice `shell_mm` ({shell_mm:g} mm); no room for a lattice"
         )
     progress.advance()
     vertices, edges, n_seeds = _voronoi_edges(core, spacing_mm, np.random.default_rng(seed))
@@ -247,7 +247,7 @@ def voronoi_lattice(
     progress.advance()
     mesh = _drop_debris(from_manifold(lattice), tiny=1e-3 * beam_mm**3)
     if not (mesh.is_watertight and mesh.is_winding_consistent):
-        raise DiffusebotError("lattice: the boolean result is not watertight; try a larger --beam-mm or --shell-mm")
+        raise DiffusebotError("lattice: the boolean result is not watertight; try a larger `beam_mm` or `shell_mm`")
     return Lattice(
         mesh=mesh,
         relative_density=float(mesh.volume / part.volume()),

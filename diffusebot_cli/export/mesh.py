@@ -143,7 +143,7 @@ def make_printable(mesh: trimesh.Trimesh, where: str, *, largest_only: bool = Tr
         open_edges = len(trimesh.grouping.group_rows(mesh.edges_sorted, require_count=1))
         raise DiffusebotError(
             f"{where}: the surface mesh cannot be made watertight ({open_edges} open edges after repair); "
-            "use --from-particles to mesh the solid particles instead"
+            "use `from_particles` to mesh the solid particles instead"
         )
     return mesh
 
@@ -182,10 +182,10 @@ class ExportFrame:
         workspace unit, when given) and its bounding box starts at 0."""
         if scale is None:
             if not size_mm > 0:
-                raise DiffusebotError(f"--size-mm must be positive, got {size_mm:g}")
+                raise DiffusebotError(f"`size_mm` must be positive, got {size_mm:g}")
             scale = size_mm / float(np.ptp(mesh.vertices, axis=0).max())
         elif not scale > 0:
-            raise DiffusebotError(f"--scale must be positive, got {scale:g}")
+            raise DiffusebotError(f"`scale` must be positive, got {scale:g}")
         rotated = scale * np.asarray(mesh.vertices) @ _Y_UP_TO_Z_UP.T
         return cls(scale=scale, offset=-rotated.min(axis=0))
 

@@ -9,10 +9,10 @@ import torch
 from ..errors import DiffusebotError
 
 
-def resolve_device(name: str, flag: str = "--device") -> torch.device:
+def resolve_device(name: str, flag: str = "`device`") -> torch.device:
     """The torch device ``name`` asks for; ``auto`` is the first CUDA GPU when there is one, else the CPU.
 
-    Raises :class:`DiffusebotError` (one line, naming ``flag``) for an unknown name or a CUDA device
+    Raises :class:`DiffusebotError` (one line, naming the setting ``flag``) for an unknown name or a CUDA device
     this machine does not have.
     """
     name = str(name).strip().lower()

@@ -65,7 +65,7 @@ def _text(prompt: str, what: str, encoder_name: str) -> np.ndarray:
         raise DiffusebotError(f"{what} is empty: give some text, e.g. \"a four-legged animal\"")
     if encoder_name != "all-MiniLM-L6-v2":
         raise DiffusebotError(f"{what}: these weights need the {encoder_name} text encoder, which is not "
-                              f"available offline; pass --embedding FILE instead")
+                              f"available offline; pass `embedding` FILE instead")
     return embed_prompts([prompt.strip()])[0]
 
 
@@ -90,40 +90,40 @@ def generate_samples(
     """Draw ``n`` samples.  Exactly one of ``prompt``, ``embedding`` (file) or ``task`` (a shipped
     task embedding) is the primary condition, guided with scale ``guidance`` (Eq. 3); ``feedback``
     text is composed with it at ``feedback_scale`` (appendix "Incorporating human feedback")."""
-    given = [name for name, v in (("--prompt", prompt), ("--embedding", embedding), ("--task", task))
+    given = [name for name, v in (("`prompt`", prompt), ("`embedding`", embedding), ("`task`", task))
              if v is not None]
     if len(given) != 1:
-        raise DiffusebotError("give exactly one of --prompt, --embedding or --task"
+        raise DiffusebotError("give exactly one of `prompt`, `embedding` or `task`"
                               + (f" (got {', '.join(given)})" if given else ""))
     if not 1 <= n <= MAX_SAMPLES:
-        raise DiffusebotError(f"--n must be in 1..{MAX_SAMPLES}, got {n}")
+        raise DiffusebotError(f"`n` must be in 1..{MAX_SAMPLES}, got {n}")
     if n_points is not None and not POINTS_RANGE[0] <= n_points <= POINTS_RANGE[1]:
-        raise DiffusebotError(f"--points must be in {POINTS_RANGE[0]}..{POINTS_RANGE[1]}, got {n_points}")
+        raise DiffusebotError(f"`points` must be in {POINTS_RANGE[0]}..{POINTS_RANGE[1]}, got {n_points}")
     if not (np.isfinite(guidance) and np.isfinite(feedback_scale)):
-        raise DiffusebotError(f"--guidance and --feedback-scale must be finite numbers, got {guidance} and {feedback_scale}")
+        raise DiffusebotError(f"`guidance` and `feedback_scale` must be finite numbers, got {guidance} and {feedback_scale}")
     if not 1 <= steps <= 1024:
-        raise DiffusebotError(f"--steps must be in 1..1024, got {steps}")
+        raise DiffusebotError(f"`steps` must be in 1..1024, got {steps}")
     if precision not in ("fp32", "bf16"):
-        raise DiffusebotError(f"--precision must be fp32 or bf16, got '{precision}'")
-    where = resolve_device(device, "--device")
+        raise DiffusebotError(f"`precision` must be fp32 or bf16, got '{precision}'")
+    where = resolve_device(device)
     model, meta = load_prior(weights)
     model.to(where)
     dim = model.config.cond_dim
     parents: list[Path] = []
     if prompt is not None:
-        cond = _text(prompt, "--prompt", meta["encoder"])
+        cond = _text(prompt, "`prompt`", meta["encoder"])
     elif embedding is not None:
         cond = load_embedding_file(embedding, dim)
         parents.append(Path(embedding))
     else:
         path = task_embedding_path(task)
         if not path.is_file():
-            raise DiffusebotError(f"--task {task}: no shipped embedding at {path}; run "
-                                  f"`diffusebot embed-opt --task {task}` and pass --embedding FILE")
+            raise DiffusebotError(f"`task` {task}: no shipped embedding at {path}; run "
+                                  f"embedding optimisation for it and pass `embedding` FILE")
         cond = load_embedding_file(path, dim)
     extra = []
     if feedback is not None:
-        extra.append((torch.from_numpy(_text(feedback, "--feedback", meta["encoder"])), feedback_scale))
+        extra.append((torch.from_numpy(_text(feedback, "`feedback`", meta["encoder"])), feedback_scale))
     gen = torch.Generator().manual_seed(int(seed))
     with torch.no_grad():
         res = sample(model, torch.from_numpy(cond), n=n, steps=steps, method=method, guidance=guidance,

@@ -113,7 +113,7 @@ def default_encoder() -> MiniLMEncoder:
 
 def check_text(text: str, what: str) -> str:
     """``text`` if it is valid UTF-8 (a terminal can hand over undecodable bytes), else an error
-    naming ``what`` (e.g. ``--prompt``)."""
+    naming ``what`` (a setting in backticks, e.g. ``"`prompt`"``)."""
     from diffusebot_cli.errors import DiffusebotError
 
     try:

@@ -1,8 +1,9 @@
 """Point cloud (a diffusion sample x0_hat) -> robot: the full robotizing of paper Sec. 2.3.
 
 drop far strays -> normalise into the workspace -> PCA normals (where those leave the surface
-open: PCA normals signed by the neighbourhood centroid, then centroid normals for blurred blobs) -> DPSR -> Shape-As-Points (modified Chamfer;
-``robotize.sap_iterations``, 0 at the quick profile) -> marching cubes, largest component ->
+open: PCA normals signed by the neighbourhood centroid, then centroid normals for blurred blobs)
+-> DPSR -> Shape-As-Points (modified Chamfer; ``robotize.sap_iterations``, 0 at the quick
+profile) -> marching cubes, largest component, no speck and no overshoot (else the next normals) ->
 particles on the lattice, each with the share of its cell the solid fills -> k-means actuators.
 The returned :class:`Robot` keeps the source points and the normalisation, which is all that
 :func:`~diffusebot_cli.robotize.gradmap.solid_from_sample` needs to carry d loss / d solid back
@@ -129,7 +130,7 @@ def robotize_points(
 
 # A rebuilt solid under this share of the workspace's volume is a speck left of a sample DPSR did
 # not resolve: on landing, embedding optimisation drew noisy sticks a few DPSR cells thick whose
-# solids kept 0.04-0.13% of the workspace (8-22 particles at the quick profile) and scored above
+# solids kept 0.07-0.13% of the workspace (8-13 particles at the quick profile) and scored above
 # every whole robot. The thinnest whole robots measured, balancing's rods from its shipped
 # condition, fill 0.3-5%; crawling, landing and hurdling samples 2-60% (docs/RESULTS.md).
 MIN_VOLUME_SHARE = 0.002

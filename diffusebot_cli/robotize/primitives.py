@@ -47,7 +47,7 @@ def primitive_mesh(name: str, workspace: np.ndarray) -> trimesh.Trimesh:
                 centre = np.array([sx * (w[0] - leg[0]) / 2, -w[1] / 2 + leg_h / 2, sz * (w[2] - leg[2]) / 2])
                 parts.append(_box(leg, centre))
         return trimesh.boolean.union(parts, engine="manifold")
-    raise DiffusebotError(f"--primitive: unknown primitive '{name}' (expected one of {', '.join(PRIMITIVES)})")
+    raise DiffusebotError(f"`primitive`: unknown primitive '{name}' (expected one of {', '.join(PRIMITIVES)})")
 
 
 def load_mesh(path: str) -> trimesh.Trimesh:

@@ -105,15 +105,15 @@ def codesign_conditions(
     extra: list[tuple[np.ndarray, float]] = []
     if feedback is not None:
         if not feedback.strip():
-            raise DiffusebotError('--feedback is empty: give some text, e.g. "a unicorn"')
+            raise DiffusebotError('`feedback` is empty: give some text, e.g. "a unicorn"')
         extra = [(embed_prompts([feedback.strip()])[0], float(feedback_scale))]
     if embedding == "null":
         return np.zeros(dim, np.float32), extra, []
     path = Path(embedding) if embedding else task_embedding_path(recipe.task)
     if embedding is None and not path.exists():
         raise DiffusebotError(
-            f"no shipped embedding for task '{recipe.task}' ({path}); run 'diffusebot embed-opt --task {recipe.task}' "
-            "and pass --embedding FILE, or --embedding null for the null condition"
+            f"no shipped embedding for task '{recipe.task}' ({path}); run embedding optimisation for it "
+            "and pass `embedding` FILE, or `embedding` null for the null condition"
         )
     return load_embedding_file(path, dim), extra, [path]
 
@@ -146,7 +146,7 @@ def codesign_for_task(
     check_codesign(recipe.codesign)
     arch = check_arch(arch or recipe.sim.arch)
     if n < 1:
-        raise DiffusebotError(f"--n must be at least 1, got {n}")
+        raise DiffusebotError(f"`n` must be at least 1, got {n}")
     factory = functools.partial(
         CodesignWorker, recipe_to_dict(recipe), cond, [(np.asarray(c, np.float32), float(s)) for c, s in extra], post_hoc,
         arch, gradient,

@@ -123,9 +123,9 @@ def run_embed_opt(
     stop_after : stop after this many epochs in this call (a test's stand-in for a kill).
     """
     if mode not in MODES:
-        raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
+        raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")
     if mode == "text" and prompt_embedding is None:
-        raise DiffusebotError("--mode text needs --prompt")
+        raise DiffusebotError("`mode` text needs `prompt`")
     parts = checkpoint_parts(recipe, seed=seed, weights_sha256=weights_sha256, prompt_embedding=prompt_embedding)
     if resume:
         if not out.exists():
@@ -225,17 +225,17 @@ def embed_opt_for_task(
     from diffusebot_cli.sim.mpm import check_arch
 
     if mode not in MODES:
-        raise DiffusebotError(f"--mode must be one of {', '.join(MODES)}, got '{mode}'")
+        raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")
     check_text(prompt, "--prompt")
     if mode == "text" and not prompt.strip():
-        raise DiffusebotError("--mode text needs a non-empty --prompt")
+        raise DiffusebotError("`mode` text needs a non-empty `prompt`")
     arch = check_arch(arch or recipe.sim.arch)
     if resume and force:
-        raise DiffusebotError("give --resume (continue the run) or --force (start it over), not both")
+        raise DiffusebotError("give `resume` (continue the run) or `force` (start it over), not both")
     if resume and not Path(out).exists():
         raise DiffusebotError(f"{out}: no checkpoint to resume")
     if Path(out).exists() and not (resume or force):
-        raise DiffusebotError(f"{out}: holds an embed-opt run already; pass --resume to continue it or --force "
+        raise DiffusebotError(f"{out}: holds an embed-opt run already; pass `resume` to continue it or `force` "
                               f"to start it over")
     model, _ = load_prior(recipe.prior.weights or None)
     prompt_embedding = embed_prompts([prompt.strip()])[0] if prompt.strip() else None

@@ -76,7 +76,7 @@ def evaluate_all(
     description : progress bar label.
     """
     if workers < 0:
-        raise DiffusebotError(f"--workers must be 0 or more, got {workers}")
+        raise DiffusebotError(f"`workers` must be 0 or more, got {workers}")
     if ray_address:
         return _evaluate_ray(factory, items, max(workers, 1), ray_address, description)
     if workers == 0:

@@ -75,15 +75,15 @@ def export_design(design: str | os.PathLike, opts: ExportOptions) -> list[tuple[
         if mesh_out.suffix.lower() not in (".stl", ".obj", ".ply"):
             raise DiffusebotError(f"{mesh_out}: unknown mesh format '{mesh_out.suffix}' (expected .stl, .obj or .ply)")
     if opts.controller is not None and opts.controller.suffix.lower() not in (".csv", ".json"):
-        raise DiffusebotError(f"{opts.controller}: --controller must end in .csv or .json")
+        raise DiffusebotError(f"{opts.controller}: `controller` must end in .csv or .json")
     if not (opts.meshes or opts.actuators or opts.controller or opts.png):
-        raise DiffusebotError("export: nothing to write; give --stl/--obj/--ply OUT, --actuators DIR, --controller FILE or --png")
+        raise DiffusebotError("export: nothing to write; give `stl`/`obj`/`ply` OUT, `actuators` DIR, `controller` FILE or `png`")
     if (opts.assembly or opts.lattice) and not opts.meshes:
-        raise DiffusebotError("export: --assembly and --lattice shape the mesh output; give --stl/--obj/--ply OUT too")
+        raise DiffusebotError("export: `assembly` and `lattice` shape the mesh output; give `stl`/`obj`/`ply` OUT too")
     if opts.rollout is not None and opts.controller is None:
-        raise DiffusebotError("export: --rollout is the source of --controller; give --controller FILE too")
+        raise DiffusebotError("export: `rollout` is the source of `controller`; give `controller` FILE too")
     if opts.png is not None and opts.png.suffix.lower() != ".png":
-        raise DiffusebotError(f"{opts.png}: --png must end in .png")
+        raise DiffusebotError(f"{opts.png}: `png` must end in .png")
     solid = load_solid(design)
     console.step(f"meshing {design}")
     surface = surface_of(solid, from_particles=opts.from_particles)

@@ -227,7 +227,7 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
     kept = tuple(row for row in spec.rows if key(row.label) in wanted)
     if not kept:
         names = ", ".join(row.label for row in spec.rows)
-        raise DiffusebotError(f"--rows: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
+        raise DiffusebotError(f"`rows`: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
     labels = {row.label for row in kept}
     orderings = tuple(pair for pair in spec.orderings if set(pair) <= labels)
     return TableSpec(spec.name, spec.caption, kept, spec.tasks, orderings)
@@ -244,8 +244,8 @@ def run_tables(
     builders = {"1": lambda: table1(run, tasks), "2": lambda: table2(run, tasks), "5": lambda: table5(run)}
     unknown = [t for t in tables if t not in builders]
     if unknown:
-        raise DiffusebotError(f"--tables: unknown table '{unknown[0]}' (expected 1, 2 or 5)")
+        raise DiffusebotError(f"`tables`: unknown table '{unknown[0]}' (expected 1, 2 or 5)")
     if run.n < 1:
-        raise DiffusebotError(f"--n must be at least 1, got {run.n}")
+        raise DiffusebotError(f"`n` must be at least 1, got {run.n}")
     specs = {name: select_rows(builders[name](), rows) for name in tables}  # all checked before any work
     return {name: write_table(spec, run.folder) for name, spec in specs.items()}

@@ -25,13 +25,13 @@ def load_clouds(source: Path, index: int | None) -> list[tuple[str, np.ndarray]]
     """
     if source.suffix.lower() == ".ply":
         if index not in (None, 0):
-            raise DiffusebotError(f"--index {index}: {source} holds a single point cloud")
+            raise DiffusebotError(f"`index` {index}: {source} holds a single point cloud")
         return [(str(source), read_ply(source)["points"])]
     points = read_artifact(source, "samples").data["points"]
     if index is None:
         return [(f"{source} sample {i}", points[i]) for i in range(len(points))]
     if not 0 <= index < len(points):
-        raise DiffusebotError(f"--index {index}: {source} has samples 0..{len(points) - 1}")
+        raise DiffusebotError(f"`index` {index}: {source} has samples 0..{len(points) - 1}")
     return [(f"{source} sample {index}", points[index])]
 
 
@@ -70,7 +70,7 @@ def robotize_to_files(
     """
     given = [x is not None for x in (source, mesh, primitive)]
     if sum(given) != 1:
-        raise DiffusebotError("robotize: give exactly one of SOURCE (samples.h5 or .ply), --mesh FILE or --primitive NAME")
+        raise DiffusebotError("robotize: give exactly one of SOURCE (samples.h5 or .ply), `mesh` FILE or `primitive` NAME")
     robots: list[Robot] = []
     parents: tuple = ()
     if source is not None:

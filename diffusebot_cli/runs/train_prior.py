@@ -33,9 +33,9 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     (``force``), never overwritten silently."""
     out_dir = Path(out_dir)
     if resume and force:
-        raise DiffusebotError("give --resume (continue the run) or --force (start it over), not both")
+        raise DiffusebotError("give `resume` (continue the run) or `force` (start it over), not both")
     if (out_dir / "checkpoint.pt").exists() and not (resume or force):
-        raise DiffusebotError(f"{out_dir}: holds a training run already; pass --resume to continue it or --force to "
+        raise DiffusebotError(f"{out_dir}: holds a training run already; pass `resume` to continue it or `force` to "
                               f"start it over")
     device = resolve_device(cfg.device, "--device")
     torch.set_num_threads(cfg.threads)

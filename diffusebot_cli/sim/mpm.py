@@ -60,7 +60,7 @@ def init_taichi(arch: str = "auto", dtype: str = "f32") -> dict:
     if dtype not in _DTYPES:
         raise SimulationError(f"sim.dtype: expected f32 or f64, got {dtype!r}")
     if arch not in ("auto", "cpu", "cuda"):
-        raise SimulationError(f"--arch: expected auto, cpu or cuda, got {arch!r}")
+        raise SimulationError(f"`arch`: expected auto, cpu or cuda, got {arch!r}")
     if _RUNTIME:
         if dtype != _RUNTIME["dtype"] or (arch != "auto" and arch != _RUNTIME["arch"]):
             raise SimulationError(
@@ -91,7 +91,7 @@ def init_taichi(arch: str = "auto", dtype: str = "f32") -> dict:
     got = ti.lang.impl.current_cfg().arch
     name = "cuda" if got == ti.cuda else "cpu"
     if arch == "cuda" and name != "cuda":
-        raise SimulationError("--arch cuda: Taichi found no CUDA device; use --arch cpu or auto")
+        raise SimulationError("`arch` cuda: Taichi found no CUDA device; use `arch` cpu or auto")
     _RUNTIME.update(arch=name, dtype=dtype)
     return dict(_RUNTIME)
 

@@ -187,7 +187,7 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix not in (".gif", ".mp4"):
-        raise DiffusebotError(f"--video {path}: expected a .mp4 or .gif file name")
+        raise DiffusebotError(f"`video` {path}: expected a .mp4 or .gif file name")
     tmp = path.with_name(path.name + ".part" + suffix)
     try:
         if suffix == ".gif":

@@ -73,7 +73,7 @@ def load_robot(path: str | Path, recipe: Recipe) -> tuple[RobotSpec, Controller 
         if not np.isclose(built, spacing_of(recipe), rtol=1e-6):
             raise DiffusebotError(
                 f"{path}: robot was built at particle spacing {built:g} but the recipe simulates at "
-                f"{spacing_of(recipe):g}; robotize it again with the same --profile"
+                f"{spacing_of(recipe):g}; robotize it again with the same `profile`"
             )
     robot = RobotSpec.from_data(art.data)
     extent = float(np.ptp(robot.positions, axis=0).max())
@@ -103,8 +103,8 @@ def simulate_file(
     groups = int(recipe.setup.actuator_groups)
     if controller is None and groups > 0 and robot.n_act != groups:
         raise DiffusebotError(f"{robot_path}: the robot has {robot.n_act} actuator groups but the {recipe.task} task's "
-                              f"prescribed controller drives {groups}; robotize it with --task {recipe.task} or "
-                              f"pass --controller")
+                              f"prescribed controller drives {groups}; robotize it with `task` {recipe.task} or "
+                              f"pass `controller`")
     if controller is not None and controller.n_act != max(robot.n_act, 1):
         raise DiffusebotError(
             f"{controller_path or robot_path}: controller drives {controller.n_act} actuators, the robot has {robot.n_act}"

@@ -79,7 +79,7 @@ def test_finetune_uses_its_own_learning_rate(tmp_path):
 
 
 def test_text_mode_needs_a_prompt_and_resume_needs_a_checkpoint(tmp_path):
-    with pytest.raises(DiffusebotError, match="needs --prompt"):
+    with pytest.raises(DiffusebotError, match="mode text needs prompt"):
         run(tmp_path, "t", mode="text")
     with pytest.raises(DiffusebotError, match="no checkpoint to resume"):
         run(tmp_path, "none", resume=True)

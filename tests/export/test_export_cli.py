@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +87,7 @@ def test_bad_flags_are_refused_before_anything_is_written(tmp_path, kwargs, mess
     write_robotized(src)
     opts = ExportOptions(**{k: ([tmp_path / p for p in v] if k == "meshes" else tmp_path / v if isinstance(v, Path) else v)
                             for k, v in kwargs.items()})
-    with pytest.raises(DiffusebotError, match=re.escape(message)):
+    with pytest.raises(DiffusebotError) as err:
         export_design(src, opts)
+    assert message in err.value.for_cli()  # the library names the setting, the CLI its flag
     assert sorted(p.name for p in tmp_path.iterdir()) == ["robot.h5"]

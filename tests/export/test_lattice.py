@@ -53,8 +53,9 @@ def test_foam_reaches_the_core(lattices):
      ({"shell_mm": -1.0}, "--shell-mm"), ({"shell_mm": 8.0}, "thicker than twice")],
 )
 def test_bad_parameters_are_refused(cube, kwargs, message):
-    with pytest.raises(DiffusebotError, match=message):
+    with pytest.raises(DiffusebotError) as err:
         voronoi_lattice(cube, **{"spacing_mm": 3.0, "beam_mm": 0.4, "shell_mm": 1.0, **kwargs})
+    assert message in err.value.for_cli()
 
 
 def test_same_seed_same_lattice(cube):

@@ -16,14 +16,14 @@ def test_resolve_device_names():
     assert resolve_device(" CPU ") == torch.device("cpu")
     assert resolve_device("auto") == torch.device("cuda" if torch.cuda.is_available() else "cpu")
     for bad in ("tpu", "cuda1", "cuda:x", "gpu"):
-        with pytest.raises(DiffusebotError, match="--device must be auto, cpu, cuda or cuda:N"):
+        with pytest.raises(DiffusebotError, match="^device must be auto, cpu, cuda or cuda:N"):
             resolve_device(bad)
 
 
 @no_cuda
 def test_cuda_is_refused_in_one_line_without_a_gpu():
     for name in ("cuda", "cuda:0"):
-        with pytest.raises(DiffusebotError, match=rf"--device {name}: .*use --device cpu"):
+        with pytest.raises(DiffusebotError, match=rf"^device {name}: .*use device cpu"):
             resolve_device(name)
 
 

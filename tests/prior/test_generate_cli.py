@@ -1,6 +1,5 @@
 """``diffusebot generate`` end to end in a subprocess: outputs, reproducibility, bad input."""
 
-import re
 
 import numpy as np
 import pytest
@@ -54,15 +53,16 @@ def test_bad_input_messages(tmp_path):
         (dict(prompt="a ball", task="crawling"), "got --prompt, --task"),
         (dict(embedding=tmp_path / "junk.h5"), "junk.h5"),
         (dict(embedding=tmp_path / "none.h5"), "none.h5: no such embedding file"),
-        (dict(task="swimming"), "embed-opt --task swimming"),
+        (dict(task="swimming"), "--task swimming: no shipped embedding"),
         (dict(prompt="a ball", steps=0), "--steps must be in 1..1024"),
         (dict(prompt="a ball", n=0), "--n must be in 1..10000"),
         (dict(prompt="a ball", feedback=""), "--feedback is empty"),
         (dict(prompt="a ball", weights=tmp_path / "junk.h5"), "junk.h5"),
     ]
     for kwargs, fragment in cases:
-        with pytest.raises(DiffusebotError, match=re.escape(fragment)):
+        with pytest.raises(DiffusebotError) as err:
             generate_samples(**kwargs)
+        assert fragment in err.value.for_cli(), (fragment, err.value.for_cli())
 
 
 def test_every_task_has_a_shipped_embedding():

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from diffusebot_cli.robotize.normals import pca_normals, signed_pca_normals
+from diffusebot_cli.robotize.normals import signed_pca_normals
 
 
 def _thin_leg(n=600, radius=0.01, length=0.5, seed=0):

@@ -64,7 +64,7 @@ METHODS = ("particle", "voxel", "implicit", "cppn", "diffaqua")
 
 def check_method(method: str) -> str:
     if method not in METHODS:
-        raise DiffusebotError(f"--method: unknown baseline {method!r} (expected one of {', '.join(METHODS)})")
+        raise DiffusebotError(f"`method`: unknown baseline {method!r} (expected one of {', '.join(METHODS)})")
     return method
 
 
@@ -181,7 +181,7 @@ def run_baseline(
     check_method(method)
     inits = recipe.baseline.inits if inits is None else int(inits)
     if inits < 1:
-        raise DiffusebotError(f"--inits must be at least 1, got {inits}")
+        raise DiffusebotError(f"`inits` must be at least 1, got {inits}")
     if simulator is None:
         from diffusebot_cli.sim.mpm import check_arch
 

@@ -20,7 +20,7 @@ def get_task(name: str) -> Task:
     """The task object for a name (``moving-box`` and ``moving_box`` both work)."""
     key = name.replace("-", "_")
     if key not in TASKS:
-        raise DiffusebotError(f"--task: unknown task {name!r} (expected one of {', '.join(TASKS)})")
+        raise DiffusebotError(f"`task`: unknown task {name!r} (expected one of {', '.join(TASKS)})")
     return TASKS[key]()
 
 

@@ -127,9 +127,9 @@ def test_non_finite_gradient_stops_without_poisoning(recipe):
 
 
 def test_bad_method_and_inits(recipe):
-    with pytest.raises(DiffusebotError, match="--method"):
+    with pytest.raises(DiffusebotError, match="^method: unknown baseline"):
         run_baseline("mesh", recipe, seed=0, simulator=StandIn())
-    with pytest.raises(DiffusebotError, match="--inits"):
+    with pytest.raises(DiffusebotError, match="^inits must be at least 1"):
         run_baseline("particle", recipe, seed=0, inits=0, simulator=StandIn())
 
 
