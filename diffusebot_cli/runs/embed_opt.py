@@ -226,7 +226,7 @@ def embed_opt_for_task(
 
     if mode not in MODES:
         raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")
-    check_text(prompt, "--prompt")
+    check_text(prompt, "`prompt`")
     if mode == "text" and not prompt.strip():
         raise DiffusebotError("`mode` text needs a non-empty `prompt`")
     arch = check_arch(arch or recipe.sim.arch)

@@ -85,7 +85,7 @@ def robotize_to_files(
         parents = (mesh,)
     else:
         robots.append(
-            robot_from_mesh(primitive_mesh(primitive, recipe.setup.workspace), recipe, where=f"--primitive {primitive}")
+            robot_from_mesh(primitive_mesh(primitive, recipe.setup.workspace), recipe, where=f"`primitive` {primitive}")
         )
     many = len(robots) > 1
     written = []

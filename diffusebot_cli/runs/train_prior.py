@@ -37,7 +37,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     if (out_dir / "checkpoint.pt").exists() and not (resume or force):
         raise DiffusebotError(f"{out_dir}: holds a training run already; pass `resume` to continue it or `force` to "
                               f"start it over")
-    device = resolve_device(cfg.device, "--device")
+    device = resolve_device(cfg.device)
     torch.set_num_threads(cfg.threads)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sheets").mkdir(exist_ok=True)
