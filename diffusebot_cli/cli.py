@@ -152,7 +152,8 @@ def simulate_command(
 ) -> None:
     """Simulate a robot on a task with the differentiable MPM solver; write the rollout and its score."""
     from diffusebot_cli.artifacts import read_artifact
-    from diffusebot_cli.sim.simulate import renderer_for, simulate_file, write_rollout
+    from diffusebot_cli.runs.simulate import renderer_for, write_png, write_rollout, write_video
+    from diffusebot_cli.sim.simulate import simulate_file
 
     if frames is not None and frames <= 0:
         raise DiffusebotError(f"--frames must be positive, got {frames}")
@@ -171,8 +172,6 @@ def simulate_command(
     with all_or_none() as stage:  # the rollout, video and picture together, or none of them
         write_rollout(stage(output), res, loaded, parents=parents, seed=OPTIONS["seed"])
         if video is not None or png is not None:
-            from diffusebot_cli.sim.render import write_png, write_video
-
             renderer = renderer_for(res)
             if video is not None:
                 write_video(stage(video), renderer.frames())
@@ -397,7 +396,7 @@ def codesign_command(
         if evolution_png is not None:
             save_evolution_strip(best, stage(evolution_png), best.robot.source_points)
         if video is not None:
-            from diffusebot_cli.sim.simulate import render_design_video
+            from diffusebot_cli.runs.simulate import render_design_video
 
             render_design_video(design, stage(video))
     scores = ", ".join(f"{getattr(o, 'score', float('nan')):.4f}" for o in outcomes)
@@ -423,7 +422,8 @@ def baseline_command(
     sets: SetOpt = None,
 ) -> None:
     """Co-optimise a baseline design representation and its controller with simulator gradients (Table 2)."""
-    from diffusebot_cli.design.baselines.run import baseline_steps, check_method, run_baseline, write_baseline
+    from diffusebot_cli.design.baselines.run import baseline_steps, check_method, run_baseline
+    from diffusebot_cli.runs.baseline import write_baseline
 
     check_method(method)
     check_output(output, "-o", kind="design")

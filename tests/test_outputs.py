@@ -107,7 +107,7 @@ def test_outputs_of_one_command_are_written_all_or_none(tmp_path):
 
 
 def test_an_interrupted_video_leaves_no_partial_file(tmp_path):
-    from diffusebot_cli.sim.render import write_video
+    from diffusebot_cli.runs.simulate import write_video
 
     def frames():
         yield np.zeros((32, 32, 3), np.uint8)
@@ -134,7 +134,7 @@ def test_training_refuses_to_overwrite_a_run_without_resume_or_force(tmp_path):
 
     (tmp_path / "checkpoint.pt").write_bytes(b"a run's checkpoint")
     cfg = load_train_config(REPO_RECIPE, "quick", ())
-    with pytest.raises(DiffusebotError, match="pass --resume to continue it or --force"):
+    with pytest.raises(DiffusebotError, match="pass resume to continue it or force"):
         train_prior(cfg, tmp_path, log=lambda m: None)
     with pytest.raises(DiffusebotError, match="not both"):
         train_prior(cfg, tmp_path, resume=True, force=True, log=lambda m: None)

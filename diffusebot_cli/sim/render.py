@@ -4,18 +4,16 @@ checkered ground, colliders drawn as grey particle blocks. No display and no GPU
 
 Colours: each actuator group has its own hue and its brightness follows its activation
 (brighter = contracting, darker = extending); passive robot parts are blue-grey, glued
-particles dark grey, objects orange. Output: PNG (Pillow), GIF (Pillow), MP4 (imageio-ffmpeg).
+particles dark grey, objects orange. The frames are written by :mod:`diffusebot_cli.runs.simulate`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
-from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageDraw
 
-from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.mpm import Box
 
@@ -174,33 +172,3 @@ class RolloutRenderer:
     def frames(self) -> Iterator[np.ndarray]:
         for f in range(len(self.positions)):
             yield self.frame(f)
-
-
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    path = Path(path)
-    Image.fromarray(image).save(path)
-    return path
-
-
-def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -> Path:
-    """Write frames as ``.mp4`` (H.264 through imageio-ffmpeg) or ``.gif`` (Pillow)."""
-    path = Path(path)
-    suffix = path.suffix.lower()
-    if suffix not in (".gif", ".mp4"):
-        raise DiffusebotError(f"`video` {path}: expected a .mp4 or .gif file name")
-    tmp = path.with_name(path.name + ".part" + suffix)
-    try:
-        if suffix == ".gif":
-            images = [Image.fromarray(f).quantize(colors=128) for f in frames]
-            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-        else:
-            import imageio.v2 as imageio
-
-            with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7,
-                                    pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error") as writer:
-                for f in frames:
-                    writer.append_data(f)
-        tmp.replace(path)
-    finally:  # interrupted or failed: no half-written video left behind
-        tmp.unlink(missing_ok=True)
-    return path

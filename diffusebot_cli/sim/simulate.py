@@ -1,7 +1,7 @@
-"""``diffusebot simulate``: a robot artifact + a task -> a rollout artifact (and a video).
-
-Also the one-call evaluator the design loops use: ``evaluate(robot, recipe)`` returns the metric
-and loss of the prescribed (or a given) controller's rollout.
+"""A robot + a task -> a simulated rollout: the one-call evaluator the design loops use
+(``evaluate(robot, recipe)`` returns the metric and loss of the prescribed, or a given,
+controller's rollout) and the loaders of robot and design artifacts. The rollout artifact and
+its video are :mod:`diffusebot_cli.runs.simulate`'s.
 """
 
 from __future__ import annotations
@@ -13,13 +13,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.artifacts import read_artifact, write_artifact
+from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.recipes import Recipe, recipe_to_dict
+from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.sim.constants import MAX_GROUPS
 from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
 from diffusebot_cli.sim.mpm import Trajectory
-from diffusebot_cli.sim.render import RolloutRenderer, write_video
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
 
@@ -125,10 +124,10 @@ def simulate_artifact(path: str | Path, arch: str | None = None, frames: int | N
 
 def rollout_positions(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
     """(T, N, 3) finite per-frame positions of every particle and each particle's body id."""
-    return _frames_and_actuation(res)[0], res.episode.sim.particles.body
+    return frames_and_actuation(res)[0], res.episode.sim.particles.body
 
 
-def _frames_and_actuation(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
+def frames_and_actuation(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
     """Finite per-frame positions and the actuation at each stored frame (T rows each)."""
     traj = res.trajectory
     states = traj.states
@@ -143,35 +142,3 @@ def _frames_and_actuation(res: SimResult) -> tuple[np.ndarray, np.ndarray]:
     if len(acts) and len(pos) > len(acts):
         rows[len(acts):] = acts[-1]  # the final frame shows the last applied actuation
     return pos, rows
-
-
-def write_rollout(path: str | Path, res: SimResult, recipe: Recipe, parents: tuple = (), seed: int | None = None) -> Path:
-    """Write the rollout artifact: per-frame positions and actuation, body ids, score."""
-    pos, act = _frames_and_actuation(res)
-    attrs = {
-        "task": recipe.task,
-        "metric": res.metric,
-        "loss": res.loss,
-        "failed": bool(res.failed),
-        "failure": res.trajectory.failure,
-        "frame_dt": res.episode.sim.scene.frame_dt,
-        "n_robot": res.episode.n_robot,
-        "glued": np.flatnonzero(res.episode.sim.particles.glued).astype(np.int64),
-    }
-    data = {"positions": pos, "actuation": act, "body": res.episode.sim.particles.body.astype(np.int32)}
-    return write_artifact(path, "rollout", data, config=recipe_to_dict(recipe), seed=seed, parents=parents, attrs=attrs)
-
-
-def renderer_for(res: SimResult, size: tuple[int, int] = (640, 400)):
-    """A ``RolloutRenderer`` for a simulation result."""
-    pos, act = _frames_and_actuation(res)
-    p = res.episode.sim.particles
-    return RolloutRenderer(pos, p.body, p.actuator, p.glued, act, res.episode.sim.scene.colliders,
-                           res.episode.sim.scene.spacing, res.episode.sim.scene.frame_dt,
-                           title=res.episode.task, size=size)
-
-
-def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
-    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
-    (``frames`` defaults to the recipe's)."""
-    return write_video(video, renderer_for(simulate_artifact(design, arch=arch, frames=frames)).frames())

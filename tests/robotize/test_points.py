@@ -95,7 +95,7 @@ def test_cli_samples_file_writes_one_robot_per_sample(tmp_path):
 def test_bad_index_is_refused_before_anything_is_written(tmp_path):
     clouds = noisy_sample(SHAPES["sphere"], seed=0)[None].astype(np.float32)
     write_artifact(tmp_path / "samples.h5", "samples", {"points": clouds}, attrs={"prompt": "a ball", "model": "test"})
-    with pytest.raises(DiffusebotError, match="--index 5"):
+    with pytest.raises(DiffusebotError, match="index 5"):
         robotize_to_files(load_recipe("landing"), tmp_path / "r.h5", source=tmp_path / "samples.h5", index=5)
     assert not (tmp_path / "r.h5").exists()
 

@@ -77,8 +77,8 @@ def test_render_design_video_uses_the_stored_controller(tmp_path):
 
     from PIL import Image
 
+    from diffusebot_cli.runs.simulate import render_design_video
     from diffusebot_cli.sim.controllers import SequenceController
-    from diffusebot_cli.sim.simulate import render_design_video
 
     robot = robots.quadruped(0.005)
     ctrl = SequenceController(np.full((100, 4), 0.5))

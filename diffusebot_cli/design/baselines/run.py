@@ -31,7 +31,6 @@ import copy
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -52,7 +51,6 @@ from diffusebot_cli.design.baselines.representations import (
 )
 from diffusebot_cli.design.baselines.simulate import Outcome, Simulator, TaskSimulator
 from diffusebot_cli.design.codesign import codesign_times
-from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.recipes import Recipe
@@ -248,13 +246,3 @@ def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulato
     if all(math.isfinite(v) for v in losses):  # artifacts hold no NaN: a failed step has no loss
         history["loss"] = np.asarray(losses, dtype=np.float32)
     return BaselineResult(method, robot, ctrl, float(score), history, init_steps=[step], steps=steps, failure=failure)
-
-
-def write_baseline(path: Path, result: BaselineResult, recipe: Recipe, *, seed: int) -> Path:
-    """The reported design as a ``design`` artifact (attrs ``method``, ``score``, ``controller_kind``,
-    ``init_scores``, ``init_steps``, ``failure``)."""
-    attrs = {"inits": len(result.init_scores), "init_scores": np.asarray(result.init_scores, dtype=np.float64),
-             "init_steps": np.asarray(result.init_steps, dtype=np.int64), "steps": result.steps,
-             "failure": result.failure, "threshold": recipe.baseline.threshold}
-    return write_design(path, result.robot, result.controller, result.score, recipe, method=result.method, seed=seed,
-                        history=result.history, attrs=attrs)

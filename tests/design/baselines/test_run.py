@@ -8,9 +8,10 @@ import pytest
 import torch
 
 from diffusebot_cli.artifacts import read_artifact
-from diffusebot_cli.design.baselines.run import Outcome, run_baseline, write_baseline
+from diffusebot_cli.design.baselines.run import Outcome, run_baseline
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.baseline import write_baseline
 from tests.design.baselines.test_representations import TINY
 
 

@@ -1,0 +1,78 @@
+"""``diffusebot simulate``'s files: the rollout artifact, its video and its last frame, and the
+video of a design (simulated with its stored recipe and controller)."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from diffusebot_cli.artifacts import write_artifact
+from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.recipes import Recipe, recipe_to_dict
+from diffusebot_cli.sim.render import RolloutRenderer
+from diffusebot_cli.sim.simulate import SimResult, frames_and_actuation, simulate_artifact
+
+
+def write_rollout(path: str | Path, res: SimResult, recipe: Recipe, parents: tuple = (), seed: int | None = None) -> Path:
+    """Write the rollout artifact: per-frame positions and actuation, body ids, score."""
+    pos, act = frames_and_actuation(res)
+    attrs = {
+        "task": recipe.task,
+        "metric": res.metric,
+        "loss": res.loss,
+        "failed": bool(res.failed),
+        "failure": res.trajectory.failure,
+        "frame_dt": res.episode.sim.scene.frame_dt,
+        "n_robot": res.episode.n_robot,
+        "glued": np.flatnonzero(res.episode.sim.particles.glued).astype(np.int64),
+    }
+    data = {"positions": pos, "actuation": act, "body": res.episode.sim.particles.body.astype(np.int32)}
+    return write_artifact(path, "rollout", data, config=recipe_to_dict(recipe), seed=seed, parents=parents, attrs=attrs)
+
+
+def renderer_for(res: SimResult, size: tuple[int, int] = (640, 400)):
+    """A ``RolloutRenderer`` for a simulation result."""
+    pos, act = frames_and_actuation(res)
+    p = res.episode.sim.particles
+    return RolloutRenderer(pos, p.body, p.actuator, p.glued, act, res.episode.sim.scene.colliders,
+                           res.episode.sim.scene.spacing, res.episode.sim.scene.frame_dt,
+                           title=res.episode.task, size=size)
+
+
+def render_design_video(design: str | Path, video: str | Path, arch: str | None = None, frames: int | None = None) -> Path:
+    """Simulate a design (or robot) artifact with its stored recipe and controller and write a video
+    (``frames`` defaults to the recipe's)."""
+    return write_video(video, renderer_for(simulate_artifact(design, arch=arch, frames=frames)).frames())
+
+
+def write_png(path: str | Path, image: np.ndarray) -> Path:
+    path = Path(path)
+    Image.fromarray(image).save(path)
+    return path
+
+
+def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -> Path:
+    """Write frames as ``.mp4`` (H.264 through imageio-ffmpeg) or ``.gif`` (Pillow)."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        raise DiffusebotError(f"`video` {path}: expected a .mp4 or .gif file name")
+    tmp = path.with_name(path.name + ".part" + suffix)
+    try:
+        if suffix == ".gif":
+            images = [Image.fromarray(f).quantize(colors=128) for f in frames]
+            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+        else:
+            import imageio.v2 as imageio
+
+            with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7,
+                                    pixelformat="yuv420p", macro_block_size=16, ffmpeg_log_level="error") as writer:
+                for f in frames:
+                    writer.append_data(f)
+        tmp.replace(path)
+    finally:  # interrupted or failed: no half-written video left behind
+        tmp.unlink(missing_ok=True)
+    return path
