@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
@@ -23,8 +24,12 @@ app = typer.Typer(
     add_completion=False,
 )
 
-# Global options set by the callback and read by commands.
-OPTIONS = {"seed": 0, "debug": False}
+@dataclass
+class RunOptions:
+    """The options given before the command, shared by every command through ``ctx.obj``."""
+
+    seed: int = 0
+    debug: bool = False
 
 RecipeOpt = Annotated[Path | None, typer.Option("--recipe", help="recipe YAML file (default: recipes/<task>.yaml)")]
 ProfileOpt = Annotated[str, typer.Option("--profile", help="recipe profile: quick (CPU-sized) or paper")]
@@ -39,6 +44,7 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def main_options(
+    ctx: typer.Context,
     seed: Annotated[int, typer.Option("--seed", help="random seed of the run")] = 0,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bars or status lines")] = False,
     debug: Annotated[bool, typer.Option("--debug", help="show the full traceback of an error")] = False,
@@ -49,7 +55,8 @@ def main_options(
     """Breed soft robots with a physics-augmented diffusion model."""
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
-    OPTIONS["seed"], OPTIONS["debug"] = seed, debug
+    options = ctx.ensure_object(RunOptions)
+    options.seed, options.debug = seed, debug
     console.set_quiet(quiet)
 
 
@@ -108,6 +115,7 @@ def recipe_command(
 
 @app.command("robotize")
 def robotize_command(
+    ctx: typer.Context,
     task: Annotated[str, typer.Option("--task", help="task whose workspace, lattice and actuators to use")],
     source: Annotated[Path | None, typer.Argument(help="samples.h5 or a .ply point cloud")] = None,
     index: Annotated[int | None, typer.Option("--index", help="robotize only this sample of SOURCE")] = None,
@@ -126,7 +134,7 @@ def robotize_command(
     check_output(png, "--png", suffixes=(".png",), inputs=[source, mesh])
     loaded = load_task_recipe(task, recipe, profile, sets)
     written = robotize_to_files(
-        loaded, output, source=source, index=index, mesh=mesh, primitive=primitive, png=png, seed=OPTIONS["seed"]
+        loaded, output, source=source, index=index, mesh=mesh, primitive=primitive, png=png, seed=ctx.obj.seed
     )
     for path, robot in written:
         groups = int(robot.actuator.max()) + 1
@@ -135,6 +143,7 @@ def robotize_command(
 
 @app.command("simulate")
 def simulate_command(
+    ctx: typer.Context,
     robot: Annotated[Path, typer.Argument(help="robot.h5 (or design.h5) to simulate")],
     task: Annotated[str | None, typer.Option("--task", help="task to run (default: the robot's own task)")] = None,
     controller: Annotated[
@@ -170,7 +179,7 @@ def simulate_command(
         res = simulate_file(robot, loaded, controller, frames=frames, arch=arch, on_frame=lambda f: bar.advance())
     parents = [robot] + ([controller] if controller else [])
     with all_or_none() as stage:  # the rollout, video and picture together, or none of them
-        write_rollout(stage(output), res, loaded, parents=parents, seed=OPTIONS["seed"])
+        write_rollout(stage(output), res, loaded, parents=parents, seed=ctx.obj.seed)
         if video is not None or png is not None:
             renderer = renderer_for(res)
             if video is not None:
@@ -189,6 +198,7 @@ def simulate_command(
 
 @app.command("generate")
 def generate_command(
+    ctx: typer.Context,
     prompt: Annotated[str | None, typer.Option("--prompt", help="text prompt, e.g. 'a four-legged animal'")] = None,
     n: Annotated[int, typer.Option("--n", help="number of samples")] = 4,
     seed: Annotated[int | None, typer.Option("--seed", help="sampling seed (default: the global --seed)")] = None,
@@ -223,7 +233,7 @@ def generate_command(
     check_output(output, "-o", kind="samples", inputs=[embedding, weights])
     check_output(ply, "--ply", folder=True, inputs=[embedding, weights])
     check_output(png, "--png", suffixes=(".png",), inputs=[embedding, weights])
-    seed = OPTIONS["seed"] if seed is None else seed
+    seed = ctx.obj.seed if seed is None else seed
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
     with console.progress("sampling", total=steps) as bar:
@@ -307,6 +317,7 @@ def _fan_out(address: str | None, local: bool, workers: int) -> str | None:
 
 @app.command("embed-opt")
 def embed_opt_command(
+    ctx: typer.Context,
     task: Annotated[str, typer.Option("--task", help="task to optimise the embedding for")],
     output: Annotated[Path | None, typer.Option("--output", "-o", help="embedding.h5 (default runs/embed-opt/<task>/)")] = None,
     mode: Annotated[
@@ -333,7 +344,7 @@ def embed_opt_command(
         out,
         mode=mode,
         prompt=prompt,
-        seed=OPTIONS["seed"],
+        seed=ctx.obj.seed,
         resume=resume,
         force=force,
         workers=workers,
@@ -348,6 +359,7 @@ def embed_opt_command(
 
 @app.command("codesign")
 def codesign_command(
+    ctx: typer.Context,
     task: Annotated[str, typer.Option("--task", help="task to co-design a robot for")],
     output: Annotated[Path, typer.Option("--output", "-o", help="design artifact to write")] = Path("design.h5"),
     embedding: Annotated[
@@ -387,7 +399,7 @@ def codesign_command(
             cond=cond,
             extra=extra,
             n=n,
-            seed=OPTIONS["seed"],
+            seed=ctx.obj.seed,
             post_hoc=post_hoc,
             workers=workers,
             ray_address=_fan_out(ray_address, ray, workers),
@@ -408,6 +420,7 @@ def codesign_command(
 
 @app.command("baseline")
 def baseline_command(
+    ctx: typer.Context,
     method: Annotated[str, typer.Option("--method", help="particle, voxel, implicit, cppn or diffaqua")],
     task: Annotated[str, typer.Option("--task", help="task to design a robot for")],
     inits: Annotated[
@@ -438,8 +451,8 @@ def baseline_command(
             bar.advance()
             bar.update(description=f"{method} on {loaded.task}: init {i + 1}/{n} step {step}/{steps} score {score:.4f}")
 
-        result = run_baseline(method, loaded, seed=OPTIONS["seed"], inits=n, progress=report, arch=arch)
-    write_baseline(output, result, loaded, seed=OPTIONS["seed"])
+        result = run_baseline(method, loaded, seed=ctx.obj.seed, inits=n, progress=report, arch=arch)
+    write_baseline(output, result, loaded, seed=ctx.obj.seed)
     console.status(
         f"wrote {output}: {method} score {result.score:.4f} (best of {n}: "
         f"{', '.join(f'{s:.4f}' for s in result.init_scores)}), {len(result.robot.positions)} particles"
@@ -448,6 +461,7 @@ def baseline_command(
 
 @app.command("table")
 def table_command(
+    ctx: typer.Context,
     output: Annotated[Path, typer.Option("--output", "-o", help="run folder (cells are cached here; rerun to resume)")] = Path(
         "runs/table"
     ),
@@ -469,7 +483,7 @@ def table_command(
         recipe_path(task)  # an unknown task stops here, before hours of work
     check_output(output, "-o", folder=True)
     run = TableRun(
-        output, profile=profile, n=n, seed=OPTIONS["seed"], workers=workers, ray_address=_fan_out(ray_address, ray, workers)
+        output, profile=profile, n=n, seed=ctx.obj.seed, workers=workers, ray_address=_fan_out(ray_address, ray, workers)
     )
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
                          tuple(r.strip() for r in rows.split(",") if r.strip()))
@@ -480,6 +494,7 @@ def table_command(
 
 @app.command("export")
 def export_command(
+    ctx: typer.Context,
     design: Annotated[Path, typer.Argument(help="a robot or design artifact (.h5)")],
     stl: Annotated[Path | None, typer.Option("--stl", help="write the printable mesh as binary STL (mm)")] = None,
     obj: Annotated[Path | None, typer.Option("--obj", help="write the printable mesh as OBJ (mm)")] = None,
@@ -520,7 +535,7 @@ def export_command(
         shell_mm=shell_mm,
         from_particles=from_particles,
         png=png,
-        seed=OPTIONS["seed"],
+        seed=ctx.obj.seed,
     )
     for path, what in export_design(design, opts):
         console.status(f"wrote {path}: {what}")
@@ -559,8 +574,9 @@ def main() -> None:
     # typer vendors click and exports BadParameter, not its base UsageError (unknown command or
     # option, missing argument)
     usage_error = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+    options = RunOptions()
     try:
-        code = app(standalone_mode=False)
+        code = app(standalone_mode=False, obj=options)
     except usage_error as exc:
         console.error(_usage_line(exc))
         sys.exit(2)
@@ -568,7 +584,7 @@ def main() -> None:
         console.error(INTERRUPTED)
         sys.exit(130)
     except DiffusebotError as exc:
-        if OPTIONS["debug"]:
+        if options.debug:
             raise
         console.error(exc.for_cli())
         sys.exit(2)
