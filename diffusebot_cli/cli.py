@@ -160,32 +160,17 @@ def simulate_command(
     sets: SetOpt = None,
 ) -> None:
     """Simulate a robot on a task with the differentiable MPM solver; write the rollout and its score."""
-    from diffusebot_cli.artifacts import read_artifact
-    from diffusebot_cli.runs.simulate import renderer_for, write_png, write_rollout, write_video
-    from diffusebot_cli.sim.simulate import simulate_file
+    from diffusebot_cli.runs.simulate import simulate_to_files, task_of
 
     if frames is not None and frames <= 0:
         raise DiffusebotError(f"--frames must be positive, got {frames}")
     check_output(output, "-o", kind="rollout", inputs=[robot, controller])
     check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[robot, controller])
     check_output(png, "--png", suffixes=(".png",), inputs=[robot, controller])
-    if task is None:
-        task = str(read_artifact(robot, ("robot", "design")).attrs.get("task", ""))
-        if not task:
-            raise DiffusebotError(f"{robot}: no task attribute; pass --task")
-    loaded = load_task_recipe(task, recipe, profile, sets)
-    n = frames or loaded.sim.frames
-    with console.progress(f"simulating {loaded.task}", total=n) as bar:
-        res = simulate_file(robot, loaded, controller, frames=frames, arch=arch, on_frame=lambda f: bar.advance())
-    parents = [robot] + ([controller] if controller else [])
-    with all_or_none() as stage:  # the rollout, video and picture together, or none of them
-        write_rollout(stage(output), res, loaded, parents=parents, seed=ctx.obj.seed)
-        if video is not None or png is not None:
-            renderer = renderer_for(res)
-            if video is not None:
-                write_video(stage(video), renderer.frames())
-            if png is not None:
-                write_png(stage(png), renderer.frame(len(renderer.positions) - 1))
+    loaded = load_task_recipe(task or task_of(robot), recipe, profile, sets)
+    with console.progress(f"simulating {loaded.task}", total=frames or loaded.sim.frames) as bar:
+        res = simulate_to_files(robot, loaded, output, controller=controller, frames=frames, arch=arch, video=video,
+                                png=png, seed=ctx.obj.seed, on_frame=lambda f: bar.advance())
     if res.failed:
         console.error(f"{robot}: failed rollout ({res.trajectory.failure}); wrote {output} with failed=true")
     else:
@@ -302,19 +287,6 @@ RayAddressOpt = Annotated[str | None, typer.Option("--ray-address", help="evalua
 RayOpt = Annotated[bool, typer.Option("--ray", help="start a local Ray cluster for evaluation")]
 
 
-def _fan_out(address: str | None, local: bool, workers: int) -> str | None:
-    """The Ray address of --ray-address/--ray; when simulations fan out (workers or Ray), this
-    process keeps torch to one thread: its own work is the prior's batch-of-one sampling, where a
-    second thread only spins against the workers (one 128-step sample, 2-core machine with two
-    workers busy: 18 CPU s on two threads, 2.9 s on one)."""
-    address = address if address else ("local" if local else None)
-    if workers > 0 or address:
-        import torch
-
-        torch.set_num_threads(1)
-    return address
-
-
 @app.command("embed-opt")
 def embed_opt_command(
     ctx: typer.Context,
@@ -335,6 +307,7 @@ def embed_opt_command(
 ) -> None:
     """Embedding optimisation (Algorithm 1): train the condition c on the prior's own best samples."""
     from diffusebot_cli.runs.embed_opt import embed_opt_for_task
+    from diffusebot_cli.runs.evaluate import fan_out
 
     loaded = load_task_recipe(task, recipe, profile, sets)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
@@ -348,7 +321,7 @@ def embed_opt_command(
         resume=resume,
         force=force,
         workers=workers,
-        ray_address=_fan_out(ray_address, ray, workers),
+        ray_address=fan_out(ray_address, ray, workers),
     )
     h = state.history
     console.status(
@@ -383,6 +356,7 @@ def codesign_command(
 ) -> None:
     """Diffusion as co-design (Algorithm 2): sample a robot with simulator gradients in the loop."""
     from diffusebot_cli.runs.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
+    from diffusebot_cli.runs.evaluate import fan_out
 
     overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     condition_file = None if embedding in (None, "null") else Path(embedding)
@@ -402,7 +376,7 @@ def codesign_command(
             seed=ctx.obj.seed,
             post_hoc=post_hoc,
             workers=workers,
-            ray_address=_fan_out(ray_address, ray, workers),
+            ray_address=fan_out(ray_address, ray, workers),
             parents=parents,
         )
         if evolution_png is not None:
@@ -476,6 +450,7 @@ def table_command(
 ) -> None:
     """Measure the paper's Tables 1, 2 and 5 and write them as Markdown, CSV and PNG."""
     from diffusebot_cli.recipes import recipe_path
+    from diffusebot_cli.runs.evaluate import fan_out
     from diffusebot_cli.runs.paper_tables import TableRun, run_tables
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
@@ -483,7 +458,7 @@ def table_command(
         recipe_path(task)  # an unknown task stops here, before hours of work
     check_output(output, "-o", folder=True)
     run = TableRun(
-        output, profile=profile, n=n, seed=ctx.obj.seed, workers=workers, ray_address=_fan_out(ray_address, ray, workers)
+        output, profile=profile, n=n, seed=ctx.obj.seed, workers=workers, ray_address=fan_out(ray_address, ray, workers)
     )
     written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
                          tuple(r.strip() for r in rows.split(",") if r.strip()))

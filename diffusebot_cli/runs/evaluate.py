@@ -131,3 +131,16 @@ def _evaluate_ray(
     for actor in actors:
         ray.kill(actor)
     return out
+
+
+def fan_out(address: str | None, local: bool, workers: int) -> str | None:
+    """The Ray address of ``address`` (or a local cluster when ``local``). When simulations fan out
+    (workers or Ray), this process keeps torch to one thread: its own work is the prior's
+    batch-of-one sampling, where a second thread only spins against the workers (one 128-step
+    sample, 2-core machine with two workers busy: 18 CPU s on two threads, 2.9 s on one)."""
+    address = address if address else ("local" if local else None)
+    if workers > 0 or address:
+        import torch
+
+        torch.set_num_threads(1)
+    return address

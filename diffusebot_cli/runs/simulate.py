@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
-from diffusebot_cli.artifacts import write_artifact
+from diffusebot_cli.artifacts import all_or_none, read_artifact, write_artifact
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.sim.render import RolloutRenderer
-from diffusebot_cli.sim.simulate import SimResult, frames_and_actuation, simulate_artifact
+from diffusebot_cli.sim.simulate import SimResult, frames_and_actuation, simulate_artifact, simulate_file
 
 
 def write_rollout(path: str | Path, res: SimResult, recipe: Recipe, parents: tuple = (), seed: int | None = None) -> Path:
@@ -76,3 +76,39 @@ def write_video(path: str | Path, frames: Iterator[np.ndarray], fps: int = 30) -
     finally:  # interrupted or failed: no half-written video left behind
         tmp.unlink(missing_ok=True)
     return path
+
+
+def task_of(robot: str | Path) -> str:
+    """The task a robot or design artifact was made for (its ``task`` attribute)."""
+    task = str(read_artifact(robot, ("robot", "design")).attrs.get("task", ""))
+    if not task:
+        raise DiffusebotError(f"{robot}: no task attribute; pass `task`")
+    return task
+
+
+def simulate_to_files(
+    robot: Path,
+    recipe: Recipe,
+    output: Path,
+    *,
+    controller: Path | None = None,
+    frames: int | None = None,
+    arch: str | None = None,
+    video: Path | None = None,
+    png: Path | None = None,
+    seed: int = 0,
+    on_frame=None,
+) -> SimResult:
+    """Simulate ``robot`` (a robot or design artifact) and write the rollout artifact, with a video
+    and the last frame as a PNG when asked: all of them or, on an error, none."""
+    res = simulate_file(robot, recipe, controller, frames=frames, arch=arch, on_frame=on_frame)
+    parents = [robot] + ([controller] if controller else [])
+    with all_or_none() as stage:
+        write_rollout(stage(output), res, recipe, parents=parents, seed=seed)
+        if video is not None or png is not None:
+            renderer = renderer_for(res)
+            if video is not None:
+                write_video(stage(video), renderer.frames())
+            if png is not None:
+                write_png(stage(png), renderer.frame(len(renderer.positions) - 1))
+    return res
