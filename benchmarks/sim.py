@@ -106,7 +106,9 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     import torch
 
     torch.set_num_threads(1)
-    from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, rollout
+    from diffusebot_cli.sim.mpm import Simulation
+    from diffusebot_cli.sim.rollout import rollout
+    from diffusebot_cli.sim.scene import Particles, Scene
 
     # the dense grid needs its own field bucket, i.e. a minutes-long reverse-mode compile; its
     # forward pass already shows what the unit-cube grid costs

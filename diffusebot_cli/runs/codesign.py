@@ -141,7 +141,7 @@ def codesign_for_task(
     from diffusebot_cli.recipes import recipe_to_dict
     from diffusebot_cli.runs.evaluate import evaluate_all
     from diffusebot_cli.sim.controllers import prescribed_controller
-    from diffusebot_cli.sim.mpm import check_arch
+    from diffusebot_cli.sim.runtime import check_arch
 
     check_codesign(recipe.codesign)
     arch = check_arch(arch or recipe.sim.arch)

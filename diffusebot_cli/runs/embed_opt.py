@@ -222,7 +222,7 @@ def embed_opt_for_task(
 
     from diffusebot_cli.design.objective import evaluator_factory
     from diffusebot_cli.prior.text import check_text, embed_prompts
-    from diffusebot_cli.sim.mpm import check_arch
+    from diffusebot_cli.sim.runtime import check_arch
 
     if mode not in MODES:
         raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")

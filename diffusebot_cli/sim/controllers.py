@@ -124,7 +124,7 @@ class MLPController(Controller):
 
     def forward(self, frame: int, t: float, state: torch.Tensor) -> torch.Tensor:
         if self._groups is None:
-            raise DiffusebotError("mlp controller used before bind(): run it through sim.mpm.rollout")
+            raise DiffusebotError("mlp controller used before bind(): run it through sim.rollout.rollout")
         st = state.double()
         com = self._robot @ st[:, 0:3]
         vel = self._robot @ st[:, 3:6]

@@ -15,7 +15,7 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from diffusebot_cli.lattice import particle_lattice
-from diffusebot_cli.sim.mpm import Box
+from diffusebot_cli.sim.scene import Box
 
 GROUP_COLOURS = np.array(
     [[0.90, 0.25, 0.25], [0.20, 0.60, 0.95], [0.25, 0.80, 0.35], [0.95, 0.75, 0.15],

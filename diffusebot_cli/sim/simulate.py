@@ -18,7 +18,7 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.sim.constants import MAX_GROUPS
 from diffusebot_cli.sim.controllers import Controller, controller_from_artifact, load_controller
-from diffusebot_cli.sim.mpm import Trajectory
+from diffusebot_cli.sim.rollout import Trajectory
 from diffusebot_cli.sim.tasks import Episode, RobotSpec, get_task
 from diffusebot_cli.sim.tasks.base import spacing_of
 

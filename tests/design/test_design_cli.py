@@ -22,7 +22,7 @@ def test_embed_opt_bad_recipe_and_mode(run_cli, tmp_path):
                           "no checkpoint to resume")
 
 
-@pytest.mark.skipif(__import__("diffusebot_cli.sim.mpm", fromlist=["_cuda_available"])._cuda_available(),
+@pytest.mark.skipif(__import__("diffusebot_cli.sim.runtime", fromlist=["_cuda_available"])._cuda_available(),
                     reason="this machine has CUDA: sim.arch=cuda would run")
 @pytest.mark.parametrize("command", [
     ("codesign", "--task", "crawling"),

@@ -13,7 +13,9 @@ import json
 
 import numpy as np
 
-from diffusebot_cli.sim.mpm import Particles, Simulation, init_taichi
+from diffusebot_cli.sim.mpm import Simulation
+from diffusebot_cli.sim.runtime import init_taichi
+from diffusebot_cli.sim.scene import Particles
 from tests.sim.f64_gradcheck import check_block
 
 

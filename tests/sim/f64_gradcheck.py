@@ -18,7 +18,10 @@ import torch
 
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.controllers import SineController
-from diffusebot_cli.sim.mpm import Particles, Scene, Simulation, init_taichi, rollout
+from diffusebot_cli.sim.mpm import Simulation
+from diffusebot_cli.sim.rollout import rollout
+from diffusebot_cli.sim.runtime import init_taichi
+from diffusebot_cli.sim.scene import Particles, Scene
 
 FRAMES = 3
 EPS = 1e-6

@@ -4,7 +4,9 @@ import numpy as np
 import torch
 
 from diffusebot_cli.lattice import particle_lattice
-from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, rollout
+from diffusebot_cli.sim.mpm import Simulation
+from diffusebot_cli.sim.rollout import rollout
+from diffusebot_cli.sim.scene import Box, Particles, Scene
 
 DX = 0.01
 H = DX / 2

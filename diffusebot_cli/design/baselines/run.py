@@ -181,7 +181,7 @@ def run_baseline(
     if inits < 1:
         raise DiffusebotError(f"`inits` must be at least 1, got {inits}")
     if simulator is None:
-        from diffusebot_cli.sim.mpm import check_arch
+        from diffusebot_cli.sim.runtime import check_arch
 
         simulator = TaskSimulator(recipe, arch=check_arch(arch or recipe.sim.arch))
     lattice = workspace_lattice(recipe)

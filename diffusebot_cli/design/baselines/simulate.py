@@ -4,7 +4,7 @@ differentiable in the design's per-particle material and the controller.
 The task builds its episode from the design's robot exactly as it would from the written design
 artifact (placement, objects, a mirrored finger, group relabelling). The designed particles'
 material is then handed to the rollout as a tensor, ``(mass, mu, lambda, group weights)`` per
-particle, so the simulator returns its gradient (``sim.mpm.rollout(material=...)``):
+particle, so the simulator returns its gradient (``sim.rollout.rollout(material=...)``):
 
     mass = d m0,  mu = d mu(E),  lambda = d lambda(E),  w_j = d onehot_j
 

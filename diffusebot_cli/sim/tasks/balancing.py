@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from diffusebot_cli.sim.mpm import Box
+from diffusebot_cli.sim.scene import Box
 from diffusebot_cli.sim.tasks.base import (
     Episode,
     RobotSpec,

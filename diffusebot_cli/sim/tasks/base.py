@@ -17,7 +17,9 @@ import torch
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
-from diffusebot_cli.sim.mpm import Box, Particles, Scene, Simulation, Trajectory, lame, rollout
+from diffusebot_cli.sim.mpm import Simulation
+from diffusebot_cli.sim.rollout import Trajectory, rollout
+from diffusebot_cli.sim.scene import Box, Particles, Scene, lame
 
 DTYPES = {"float32": "f32", "float64": "f64", "f32": "f32", "f64": "f64"}
 
@@ -105,7 +107,7 @@ class Episode:
         """Roll out; ``x0`` (scene frame, all particles) and ``v0`` default to the task's start.
 
         ``material`` (N, 3 + A) replaces every particle's mass, mu, lambda and actuator-group
-        weights, differentiably (``sim.mpm.rollout``).
+        weights, differentiably (``sim.rollout.rollout``).
         """
         ctrl = self.controller if controller is None else controller
         if ctrl is not None:

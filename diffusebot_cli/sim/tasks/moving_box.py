@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from diffusebot_cli.sim.mpm import Particles
+from diffusebot_cli.sim.scene import Particles
 from diffusebot_cli.sim.tasks.base import (
     Episode,
     RobotSpec,
