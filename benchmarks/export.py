@@ -18,7 +18,8 @@ import trimesh
 from diffusebot_cli.export.lattice import voronoi_lattice
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.primitives import primitive_mesh
-from diffusebot_cli.robotize.robot import robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import robot_from_mesh
+from diffusebot_cli.runs.design_file import write_robot
 from diffusebot_cli.runs.export import ExportOptions, export_design
 
 

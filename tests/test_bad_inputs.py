@@ -73,7 +73,8 @@ def _fixtures(folder: Path) -> None:
     (folder / "afile").write_text("x")
     from diffusebot_cli.recipes import load_recipe
     from diffusebot_cli.robotize.primitives import primitive_mesh
-    from diffusebot_cli.robotize.robot import robot_from_mesh, write_robot
+    from diffusebot_cli.robotize.robot import robot_from_mesh
+    from diffusebot_cli.runs.design_file import write_robot
 
     crawling = load_recipe("crawling")
     write_robot(folder / "crawler.h5", robot_from_mesh(primitive_mesh("box", [1.0, 0.5, 1.0]), crawling), crawling)

@@ -17,7 +17,8 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.report import build_report, write_report
 from diffusebot_cli.robotize.primitives import primitive_mesh
-from diffusebot_cli.robotize.robot import robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import robot_from_mesh
+from diffusebot_cli.runs.design_file import write_robot
 from diffusebot_cli.runs.simulate import write_rollout
 from diffusebot_cli.sim.simulate import simulate_file
 

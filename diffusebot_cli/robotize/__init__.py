@@ -8,7 +8,7 @@ go through normals, DPSR and Shape-As-Points first (:func:`robotize_points`), an
 from diffusebot_cli.robotize.gradmap import GaussianKernelMap, solid_from_sample
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import PRIMITIVES, load_mesh, primitive_mesh
-from diffusebot_cli.robotize.robot import Robot, build_robot, robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import Robot, build_robot, robot_from_mesh
 
 __all__ = [
     "PRIMITIVES",
@@ -20,5 +20,4 @@ __all__ = [
     "robot_from_mesh",
     "robotize_points",
     "solid_from_sample",
-    "write_robot",
 ]

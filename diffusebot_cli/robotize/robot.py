@@ -4,13 +4,11 @@ Psi_act, Psi_st)), built from a mesh and written as a ``robot`` artifact."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from diffusebot_cli.artifacts import write_artifact
-from diffusebot_cli.recipes import Recipe, recipe_to_dict
+from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.actuators import assign_actuators
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.solidify import soft_solidify, solidify
@@ -135,19 +133,6 @@ def build_robot(
         normalisation_center=np.zeros(3) if center is None else np.asarray(center, dtype=np.float64),
         normalisation_scale=float(scale),
         fill=fill,
-    )
-
-
-def write_robot(path: str | Path, robot: Robot, recipe: Recipe, *, parents: tuple = (), seed: int | None = None) -> Path:
-    """Write a robot artifact (atomically; validated against the schema)."""
-    return write_artifact(
-        path,
-        "robot",
-        robot.artifact_data(),
-        config=recipe_to_dict(recipe),
-        seed=seed,
-        parents=parents,
-        attrs=robot.artifact_attrs(),
     )
 
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from diffusebot_cli.design.baselines.run import BaselineResult
-from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.recipes import Recipe
+from diffusebot_cli.runs.design_file import write_design
 
 
 def write_baseline(path: Path, result: BaselineResult, recipe: Recipe, *, seed: int) -> Path:

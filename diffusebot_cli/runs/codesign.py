@@ -137,8 +137,8 @@ def codesign_for_task(
 
     Returns the best outcome and all outcomes (in seed order). ``arch`` None: the recipe's ``sim.arch``.
     """
-    from diffusebot_cli.design.design_file import write_design
     from diffusebot_cli.recipes import recipe_to_dict
+    from diffusebot_cli.runs.design_file import write_design
     from diffusebot_cli.runs.evaluate import evaluate_all
     from diffusebot_cli.sim.controllers import prescribed_controller
     from diffusebot_cli.sim.runtime import check_arch

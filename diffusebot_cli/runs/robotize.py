@@ -12,7 +12,8 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import load_mesh, primitive_mesh
-from diffusebot_cli.robotize.robot import Robot, robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import Robot, robot_from_mesh
+from diffusebot_cli.runs.design_file import write_robot
 from diffusebot_cli.runs.picture import save_robot_png
 
 

@@ -40,9 +40,9 @@ class Controller(nn.Module):
         """Parameters as float32 arrays (``controller/<name>`` datasets in a design artifact)."""
         return {k: v.detach().cpu().numpy().astype(np.float32) for k, v in self.state_dict().items()}
 
-    def to_json(self, path: str | Path) -> None:
-        doc = {"kind": self.kind, "config": self.config(), "params": {k: v.tolist() for k, v in self.arrays().items()}}
-        Path(path).write_text(json.dumps(doc, indent=1))
+    def document(self) -> dict[str, Any]:
+        """The controller as the JSON document :func:`load_controller` reads."""
+        return {"kind": self.kind, "config": self.config(), "params": {k: v.tolist() for k, v in self.arrays().items()}}
 
 
 class SineController(Controller):
@@ -153,7 +153,7 @@ def from_arrays(kind: str, config: dict[str, Any], arrays: dict[str, np.ndarray]
 
 
 def load_controller(path: str | Path) -> Controller:
-    """Read a controller JSON file written by ``Controller.to_json``."""
+    """Read a controller JSON file holding a ``Controller.document()``."""
     path = Path(path)
     try:
         doc = json.loads(path.read_text())

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.primitives import primitive_mesh
-from diffusebot_cli.robotize.robot import Robot, robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import Robot, robot_from_mesh
+from diffusebot_cli.runs.design_file import write_design, write_robot
 from diffusebot_cli.sim.controllers import prescribed_controller
 
 

@@ -13,8 +13,9 @@ from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.actuators import assign_actuators
 from diffusebot_cli.robotize.primitives import primitive_mesh
-from diffusebot_cli.robotize.robot import particle_spacing, robot_from_mesh, write_robot
+from diffusebot_cli.robotize.robot import particle_spacing, robot_from_mesh
 from diffusebot_cli.robotize.solidify import solidify
+from diffusebot_cli.runs.design_file import write_robot
 
 
 @pytest.mark.parametrize(

@@ -1,5 +1,6 @@
 """Controllers: the appendix prescriptions, round trips through JSON and arrays, bad files."""
 
+import json
 import math
 
 import numpy as np
@@ -48,7 +49,7 @@ def test_json_and_array_round_trips_reproduce_the_output(make, tmp_path):
     actuator, body = np.arange(40) % c.n_act, np.zeros(40, np.int32)
     c.bind(actuator, body)
     path = tmp_path / "ctrl.json"
-    c.to_json(path)
+    path.write_text(json.dumps(c.document()))
     for d in (load_controller(path), from_arrays(c.kind, c.config(), c.arrays())):
         d.bind(actuator, body)
         for f, t in [(0, 0.0), (3, 0.0137)]:

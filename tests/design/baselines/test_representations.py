@@ -26,9 +26,9 @@ from diffusebot_cli.design.baselines.run import (
     workspace_lattice,
 )
 from diffusebot_cli.design.codesign import codesign_times
-from diffusebot_cli.design.design_file import write_design
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.design_file import write_design
 
 TINY = ["setup.workspace=[0.03, 0.03, 0.03]", "baseline.diffaqua_points=64",
         "baseline.diffaqua_shapes=[ball, box, quadruped]"]

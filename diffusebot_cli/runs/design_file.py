@@ -1,4 +1,5 @@
-"""The ``design`` artifact every design loop writes: a robot, its controller, its score, its history."""
+"""The artifacts of a stage's product: the ``robot`` artifact robotizing writes and the ``design``
+artifact every design loop writes (a robot, its controller, its score, its history)."""
 
 from __future__ import annotations
 
@@ -44,3 +45,16 @@ def write_design(
     for name, arr in (history or {}).items():
         data[f"history/{name}"] = np.asarray(arr, dtype=np.int32 if name == "t" else np.float32)
     return write_artifact(path, "design", data, config=recipe_to_dict(recipe), seed=seed, parents=parents, attrs=root)
+
+
+def write_robot(path: str | Path, robot: Robot, recipe: Recipe, *, parents: tuple = (), seed: int | None = None) -> Path:
+    """Write a robot artifact (atomically; validated against the schema)."""
+    return write_artifact(
+        path,
+        "robot",
+        robot.artifact_data(),
+        config=recipe_to_dict(recipe),
+        seed=seed,
+        parents=parents,
+        attrs=robot.artifact_attrs(),
+    )
