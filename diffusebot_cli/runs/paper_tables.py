@@ -9,6 +9,7 @@ each only while its content key (:mod:`~diffusebot_cli.design.cache_key`) matche
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -60,6 +61,21 @@ class TableRun:
             "condition": condition_hash(cond),
             "code": code_hash(),
         }
+
+    def embed_opt_key(self, task: str, mode: str = "embedding") -> str:
+        """What an embed-opt run's result is made from (recipe, seed, prior, starting condition, code
+        and mode), known before the run: the key part a cell derived from its c or weights takes
+        instead of their hash, so cells committed under ``results/`` resume the table on a fresh
+        clone without running embed-opt again."""
+        recipe = self.recipe(task)
+        parts = checkpoint_parts(recipe, seed=self.seed, weights_sha256=weights_hash(recipe.prior.weights or None),
+                                 prompt_embedding=None)
+        digest = hashlib.sha256(json.dumps({**parts, "mode": mode}, sort_keys=True).encode()).hexdigest()
+        return f"{digest} (embed-opt {mode})"
+
+    def optimised_parts(self, task: str) -> dict[str, str | int]:
+        """The key parts of samples from the optimised embedding (Table 1's EO and EO + CD rows)."""
+        return {**self.key_parts(task, None), "condition": self.embed_opt_key(task)}
 
     def embedding(self, task: str, mode: str = "embedding") -> Path:
         """The run folder's embed-opt checkpoint for ``task``, run (or resumed) to completion; one
@@ -122,14 +138,14 @@ class TableRun:
         ``codesign/<task>.json`` beside the best design: Table 1's "EO + CD" row and Table 2's
         "DiffuseBot" row read the same samples, so co-design runs once per task."""
         cache = self.folder / "codesign" / f"{task}.json"
-        cond = self.optimised(task)
-        parts = self.key_parts(task, cond)
+        parts = self.optimised_parts(task)
         if cache.exists():
             saved = json.loads(cache.read_text())
             stale = key_mismatch(saved, parts)
             if stale is None:
                 return saved["scores"]
             console.status(f"{cache}: made from other content ({stale}); running co-design afresh")
+        cond = self.optimised(task)
         _, outcomes = codesign_for_task(
             self.recipe(task), cache.with_suffix(".h5"), cond=cond, n=self.n, seed=self.seed,
             workers=self.workers, ray_address=self.ray_address,
@@ -140,13 +156,18 @@ class TableRun:
         return scores
 
     def sample_row(
-        self, label: str, cond: Callable[[str], np.ndarray], weights: Callable[[str], Path | None] = lambda task: None
+        self,
+        label: str,
+        cond: Callable[[str], np.ndarray],
+        weights: Callable[[str], Path | None] = lambda task: None,
+        key: Callable[[str], dict[str, str | int]] | None = None,
     ) -> Row:
-        """A row of seeded samples from ``cond(task)`` under the prior ``weights(task)`` (None: the recipe's)."""
+        """A row of seeded samples from ``cond(task)`` under the prior ``weights(task)`` (None: the
+        recipe's), keyed by ``key(task)`` (default: the hashes of the condition and the weights)."""
         return Row(
             label,
             lambda task: self.sample_scores(task, cond(task), weights(task)),
-            lambda task: self.key_parts(task, cond(task), weights(task)),
+            key or (lambda task: self.key_parts(task, cond(task), weights(task))),
         )
 
     def codesign_row(self, label: str, best_only: bool = False) -> Row:
@@ -154,7 +175,7 @@ class TableRun:
         return Row(
             label,
             lambda task: [max(self.codesign_scores(task))] if best_only else self.codesign_scores(task),
-            lambda task: self.key_parts(task, self.optimised(task)),
+            self.optimised_parts,
         )
 
 
@@ -166,7 +187,7 @@ def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
         "physical utility with embedding optimisation (EO) and diffusion as co-design (CD)",
         (
             run.sample_row("none", lambda task: np.zeros(model_dim, np.float32)),
-            run.sample_row("EO", run.optimised),
+            run.sample_row("EO", run.optimised, key=run.optimised_parts),
             run.codesign_row("EO + CD"),
         ),
         tasks,
@@ -207,8 +228,9 @@ def table5(run: TableRun) -> TableSpec:
         "ablation on embedding optimisation (crawling): MT manual text, FT finetuning",
         (
             run.sample_row("MT", lambda task: embed_prompts([MANUAL_TEXT])[0]),
-            run.sample_row("FT", null, finetuned),
-            run.sample_row("EO", run.optimised),
+            run.sample_row("FT", null, finetuned,
+                           key=lambda task: {**run.key_parts(task, None), "weights": run.embed_opt_key(task, "finetune")}),
+            run.sample_row("EO", run.optimised, key=run.optimised_parts),
         ),
         ("crawling",),
         orderings=(("EO", "MT"), ("EO", "FT")),

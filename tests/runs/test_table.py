@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from diffusebot_cli.design.buffer import Buffer
-from diffusebot_cli.design.cache_key import weights_hash
+from diffusebot_cli.design.cache_key import key_record, weights_hash
 from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
@@ -159,7 +159,9 @@ def test_a_cell_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, co
     for name, settings, change in CHANGES:
         if change:
             change(content)
-        recomputed = {"EO"} if name == "embedding" else {"none", "EO"}  # the "none" row does not use the embedding
+        # an EO cell is keyed by what its embed-opt run is made from, not by c: c alone changing
+        # (here without a cause) re-keys nothing, and the "none" row never used it
+        recomputed = set() if name == "embedding" else {"none", "EO"}
         assert table(settings) == (recomputed, [7.0] * settings["n"]), name
         assert table(settings) == (set(), [7.0] * settings["n"]), name
     cell = tmp_path / "t" / "cells" / "table_1" / "none" / "crawling.json"
@@ -182,15 +184,37 @@ def test_a_codesign_result_is_recomputed_when_its_content_changes(tmp_path, monk
         return paper_tables.TableRun(tmp_path, **settings).codesign_scores("crawling")
 
     assert scores(BASE) == scores(BASE) == [0.0] and len(calls) == 1
-    for i, (name, settings, change) in enumerate(CHANGES):
+    expected = 1
+    for name, settings, change in CHANGES:
         if change:
             change(content)
+        expected += name != "embedding"  # keyed by the embed-opt run's provenance, not by c
         for _ in range(2):  # run once, then reused
-            assert scores(settings) == [7.0 + s for s in range(settings["n"])] and len(calls) == i + 2, name
+            assert scores(settings) == [7.0 + s for s in range(settings["n"])] and len(calls) == expected, name
     assert calls[-1] == ("paper", 3, 7, 1.5)
     cache = tmp_path / "codesign" / "crawling.json"
     cache.write_text(json.dumps({"n": 3, "seed": 7, "profile": "paper", "scores": [9.0]}))  # a result from before keys
-    assert scores(LAST) == [7.0, 8.0, 9.0] and len(calls) == len(CHANGES) + 2
+    assert scores(LAST) == [7.0, 8.0, 9.0] and len(calls) == expected + 1
+
+
+def test_committed_eo_cells_resume_the_table_without_running_embed_opt(tmp_path, monkeypatch):
+    """A fresh clone has the cells under results/ but no embed-opt checkpoint: the EO, EO + CD and
+    FT cells are keyed by what their embed-opt run would be made from, so they are read, not rerun."""
+    def no_embed_opt(*args, **kwargs):
+        raise AssertionError("embed-opt ran")
+
+    monkeypatch.setattr(paper_tables, "embed_opt_for_task", no_embed_opt)
+    run = paper_tables.TableRun(tmp_path, n=2, seed=3)
+    spec = select_rows(paper_tables.table1(run, ("crawling",)), ("EO", "EO + CD"))
+    for row, parts in (("eo", run.optimised_parts("crawling")), ("eo_cd", run.optimised_parts("crawling"))):
+        cell = tmp_path / "cells" / "table_1" / row / "crawling.json"
+        cell.parent.mkdir(parents=True)
+        cell.write_text(json.dumps({"row": row, "task": "crawling", **key_record(**parts), "scores": [0.1, 0.2]}))
+    cells = compute_table(spec, tmp_path)
+    assert cells[("EO", "crawling")].scores == cells[("EO + CD", "crawling")].scores == [0.1, 0.2]
+    other = paper_tables.TableRun(tmp_path, n=2, seed=4)  # another seed: another embed-opt run, so it would run
+    with pytest.raises(AssertionError, match="embed-opt ran"):
+        compute_table(select_rows(paper_tables.table1(other, ("crawling",)), ("EO",)), tmp_path)
 
 
 def test_the_table_runs_embed_opt_afresh_over_a_checkpoint_of_other_content(tmp_path, monkeypatch):
