@@ -60,9 +60,9 @@ profiles:
       gamma: 0.0
       renorm_scale: 10.0
   standard:
-    # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k and batch. Against the
-    # null condition (docs/RESULTS.md): crawling ahead in 3 of 3 runs (2 significant), quick in 1 of 3; landing
-    # ahead in 2 of 3 (p < 1e-5), the third drawn into samples that fail. About 8 min per EO run on 2 cores.
+    # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
+    # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
+    # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
     # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
