@@ -107,12 +107,13 @@ def robotize_points(
         "centroid": lambda: centroid_normals(local, 2 * cfg.normal_neighbours),
     }
     tried = (normals,) + tuple(n for n in NORMALS if n != normals)
+    spacing = particle_spacing(recipe)
     result, used = None, ""
     for name in tried:
         try:
             result, used = fit(estimators[name]()), name
             check_volume(abs(result.mesh.volume) * length**3, workspace)
-            check_bloat(result.mesh.vertices, target, 4 * particle_spacing(recipe) / length)
+            check_bloat(result.mesh.vertices, target, spacing / length)
             break
         except ReconstructionError as exc:
             if name == tried[-1]:
@@ -124,7 +125,7 @@ def robotize_points(
     robot.core_mask = ~strays
     robot.surface = SurfaceFit(offset=(result.points - target).astype(np.float32), normals=result.normals.astype(np.float32),
                                res=cfg.grid_resolution, sigma=cfg.dpsr_sigma, length=float(length),
-                               spacing=particle_spacing(recipe))
+                               spacing=spacing)
     return robot
 
 
@@ -144,13 +145,18 @@ def check_volume(volume: float, workspace: np.ndarray) -> None:
                                   "most of the sample is thinner than the DPSR grid resolves")
 
 
-def check_bloat(vertices: np.ndarray, points: np.ndarray, margin: float) -> None:
+# A solid may overshoot its sample's bounding box by at most this many particle spacings along an
+# axis: centroid-signed PCA normals of a single flat sheet are noise, and closed a blob half the
+# workspace thick around it; DPSR thickened balancing's shipped rods by up to 3.2 (seeds 0-5).
+MAX_OVERSHOOT_SPACINGS = 4
+
+
+def check_bloat(vertices: np.ndarray, points: np.ndarray, spacing: float) -> None:
     """Raise :class:`ReconstructionError` when the solid overshoots the points' bounding box by more
-    than ``margin`` (same units) along an axis: centroid-signed PCA normals of a single flat sheet
-    are noise, and closed a blob half the workspace thick around it."""
-    excess = float((np.ptp(np.asarray(vertices), axis=0) - np.ptp(np.asarray(points), axis=0)).max())
-    if excess > margin:
-        raise ReconstructionError(f"the rebuilt solid overshoots the sample by {excess / margin * 4:.1f} particle spacings")
+    than ``MAX_OVERSHOOT_SPACINGS`` particle spacings (``spacing`` in the same units) along an axis."""
+    excess = float((np.ptp(np.asarray(vertices), axis=0) - np.ptp(np.asarray(points), axis=0)).max()) / spacing
+    if excess > MAX_OVERSHOOT_SPACINGS:
+        raise ReconstructionError(f"the rebuilt solid overshoots the sample by {excess:.1f} particle spacings")
 
 
 def field_depth(phi: np.ndarray, length: float):
