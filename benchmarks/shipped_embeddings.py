@@ -1,0 +1,113 @@
+"""Re-optimise the shipped task embeddings (``diffusebot_cli/prior/embeddings/<task>.npy``).
+
+Usage: python benchmarks/shipped_embeddings.py [--tasks balancing,...] [--profile standard]
+           [--seed 0] [--workers 2] [--set key=value ...] [--write] [-o results/shipped_embeddings.json]
+           [--plot docs/img/embed_opt_curves.png]
+Runs ``embed_opt_for_task`` (Algorithm 1 from the null condition) per task, keeps each run's
+per-epoch history and final c in the JSON, prints the pairwise cosine of the final embeddings and
+draws the per-task curves (each epoch's fresh-sample mean and the top-k mean). ``--write`` copies
+each final c over the shipped file; without it nothing in the package changes. A task already in
+the JSON (same profile, seed and settings) is not run again, so a killed run resumes by task.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from diffusebot_cli.artifacts import read_artifact
+from diffusebot_cli.design.cache_key import code_hash
+from diffusebot_cli.prior.generate import task_embedding_path
+from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.embed_opt import embed_opt_for_task
+from diffusebot_cli.sim.tasks import TASKS
+
+
+def cosines(embeddings: dict[str, list[float]]) -> dict[str, float]:
+    names = sorted(embeddings)
+    unit = {k: np.asarray(embeddings[k]) / np.linalg.norm(embeddings[k]) for k in names}
+    return {f"{a}/{b}": float(unit[a] @ unit[b]) for i, a in enumerate(names) for b in names[i + 1 :]}
+
+
+def plot(tasks: dict[str, dict], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    fig, axes = plt.subplots(1, len(tasks), figsize=(2.6 * len(tasks), 2.6), squeeze=False)
+    for ax, (task, run) in zip(axes[0], tasks.items(), strict=True):
+        h = run["history"]
+        epochs = np.arange(1, len(h["mean_score"]) + 1)
+        ax.plot(epochs, h["mean_score"], "-o", markersize=3, label="epoch's samples (mean)")
+        ax.plot(epochs, h["topk_mean_score"], ":s", markersize=3, label="top-k (mean)")
+        ax.set_title(task, fontsize=9)
+        ax.set_xlabel("epoch", fontsize=8)
+        ax.tick_params(labelsize=7)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    axes[0][0].set_ylabel("task score", fontsize=8)
+    axes[0][0].legend(fontsize=6)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--tasks", default=",".join(TASKS))
+    parser.add_argument("--profile", default="standard")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("--write", action="store_true", help="copy each final c over the shipped embedding")
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--plot", type=Path)
+    args = parser.parse_args()
+    torch.set_num_threads(1)  # the main process samples batch-of-one while workers simulate
+
+    settings = {"profile": args.profile, "seed": args.seed, "sets": args.sets, "code": code_hash()}
+    result = json.loads(args.output.read_text()) if args.output.exists() else {}
+    if {k: result.get(k) for k in settings} != settings:
+        result = {**settings, "tasks": {}}
+    with tempfile.TemporaryDirectory() as tmp:
+        for task in args.tasks.split(","):
+            if task not in result["tasks"]:
+                start = time.perf_counter()
+                out = Path(tmp) / task / "embedding.h5"
+                state = embed_opt_for_task(load_recipe(task, args.profile, args.sets), out, seed=args.seed, workers=args.workers)
+                c = read_artifact(out, "embedding").data["embedding"]
+                result["tasks"][task] = {
+                    "history": state.history,
+                    "embedding": [float(v) for v in c],
+                    "norm": float(np.linalg.norm(c)),
+                    "wall_s": time.perf_counter() - start,
+                }
+                args.output.write_text(json.dumps(result, indent=1))
+            h = result["tasks"][task]["history"]
+            print(
+                f"{task}: mean per epoch {np.round(h['mean_score'], 4).tolist()}, top-k mean "
+                f"{np.round(h['topk_mean_score'], 4).tolist()}, |c| {result['tasks'][task]['norm']:.2f}, "
+                f"{result['tasks'][task]['wall_s']:.0f} s",
+                flush=True,
+            )
+    embeddings = {t: r["embedding"] for t, r in result["tasks"].items()}
+    result["cosine"] = cosines(embeddings)
+    args.output.write_text(json.dumps(result, indent=1))
+    for pair, value in result["cosine"].items():
+        print(f"cosine {pair}: {value:+.3f}")
+    if args.plot:
+        plot(result["tasks"], args.plot, f"embedding optimisation, {args.profile} profile, seed {args.seed}")
+    if args.write:
+        for task, c in embeddings.items():
+            np.save(task_embedding_path(task), np.asarray(c, np.float32))
+        print(f"wrote {len(embeddings)} shipped embeddings")
+
+
+if __name__ == "__main__":
+    main()
