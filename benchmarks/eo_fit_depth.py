@@ -2,11 +2,12 @@
 with the Adam step count varied.
 
 Usage: python benchmarks/eo_fit_depth.py [--task crawling] [--profile standard] [--pool 48]
-           [--steps 24,96,384] [--lr 0.05,0.01] [--n 20] [--workers 2] [-o results/eo_fit_depth.json]
+           [--steps 24,96,384] [--lr 0.05,0.01] [--baseline none] [--n 20] [--workers 2] [-o results/eo_fit_depth.json]
 Draws ``--pool`` samples at the null condition (their own seeds, not the evaluation seeds), scores
 them, keeps the recipe's top-k and fits c from the null condition with Eq. 5 (the recipe's batch
 size) at each learning rate, snapshotting c after each count in ``--steps``. For each snapshot: Eq. 5's loss on the top-k
-and on the bottom-k (fixed t and noise, so the numbers compare), and the scores of the n seeded
+and on the bottom-k (fixed t and noise, so the numbers compare; ``--baseline fresh``: less the
+same loss on the pool, ``embed_opt.baseline``), and the scores of the n seeded
 evaluation samples paired with the null condition's (95% t interval, paired t-test, Wilcoxon).
 """
 
@@ -50,6 +51,7 @@ def main() -> None:
     parser.add_argument("--pool", type=int, default=48)
     parser.add_argument("--steps", default="24,96,384")
     parser.add_argument("--lr", default="0.05,0.01")
+    parser.add_argument("--baseline", default="none", choices=("none", "fresh"))
     parser.add_argument("--n", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("-o", "--output", type=Path)
@@ -98,6 +100,7 @@ def main() -> None:
         "task": args.task,
         "profile": args.profile,
         "pool": args.pool,
+        "baseline": args.baseline,
         "n": args.n,
         "pool_scores": scores.tolist(),
         "null": null,
@@ -110,12 +113,24 @@ def main() -> None:
     )
 
     weights = buffer.training_weights(cfg.top_k, "topk")
+    baseline = buffer.points if args.baseline == "fresh" else None
     for lr in (float(v) for v in args.lr.split(",")):
         c = torch.zeros(dim, requires_grad=True)
         opt = torch.optim.Adam([c], lr=lr)
         done = 0
         for steps in (int(s) for s in args.steps.split(",")):
-            _train(model, c, opt, buffer, weights, cfg.batch_size, steps - done, schedule, torch.Generator().manual_seed(steps))
+            _train(
+                model,
+                c,
+                opt,
+                buffer,
+                weights,
+                baseline,
+                cfg.batch_size,
+                steps - done,
+                schedule,
+                torch.Generator().manual_seed(steps),
+            )
             done = steps
             cond = c.detach().clone()
             eo = run.sample_scores(args.task, cond.numpy())

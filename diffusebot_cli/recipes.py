@@ -198,6 +198,10 @@ class EmbedOptConfig:
         "topk", "Eq. 5's training samples: topk (the Filter's top_k best, as the paper) or weighted (all of D, "
         "drawn with probability softmax of the z-scored task scores)"
     )
+    baseline: str = _f(
+        "none", "Eq. 5's control variate: none (the paper) or fresh (subtract the same loss on the epoch's own "
+        "samples, whose expected gradient is zero for a prior consistent with its sampler; docs/RESULTS.md)"
+    )
     batch_size: int = _f(6, "batch size of the Eq. 5 objective")
     learning_rate: float = _f(1e-3, "Adam learning rate for c")
     finetune_learning_rate: float = _f(
@@ -462,6 +466,7 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
         (recipe.embed_opt.top_k >= 1, "embed_opt.top_k must be at least 1"),
         (recipe.embed_opt.train_on in ("topk", "weighted"), "embed_opt.train_on must be topk or weighted"),
+        (recipe.embed_opt.baseline in ("none", "fresh"), "embed_opt.baseline must be none or fresh"),
         (recipe.codesign.gradient_map in ("kernel", "fill", "both"), "codesign.gradient_map must be kernel, fill or both"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),
         (recipe.codesign.t_min <= recipe.codesign.t_max, "codesign.t_min must not exceed codesign.t_max"),

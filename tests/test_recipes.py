@@ -74,6 +74,7 @@ def test_overrides_apply_with_types():
         ("codesign.t_min=500", "codesign.t_min must not exceed codesign.t_max"),
         ("sim.dtype=float16", "sim.dtype must be float32 or float64"),
         ("codesign.gradient_map=voxels", "codesign.gradient_map must be kernel, fill or both"),
+        ("embed_opt.baseline=mean", "embed_opt.baseline must be none or fresh"),
         ("setup.workspace=3", "'setup.workspace' must be a list"),
         ("nosuchsection.x=1", "unknown recipe key 'nosuchsection'"),
         ("novalue", "must look like key.path=value"),

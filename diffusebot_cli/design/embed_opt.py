@@ -9,6 +9,13 @@ Eq. 5's batches are drawn from the Filter's top-k list (``embed_opt.train_on``: 
 paper's "sampling distribution biased toward higher task performance"; ``weighted`` draws from all
 of D with score-softmax weights), so c is fitted to the samples selected for their score.
 
+``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
+as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
+log p(x0 | c) in c is zero (the score identity), so for a prior consistent with its sampler the
+baseline changes nothing in expectation. Ours is not: at the null condition Eq. 5's gradient on
+crawling's best 6 samples has cosine 0.9 with the gradient on its worst 6, a pull toward the
+sampler's own output that fitting the top-k follows whatever the score (docs/RESULTS.md).
+
 All randomness of epoch e comes from generators seeded with (seed, stream, e, purpose), where the
 stream is a hash of the task and the starting condition, so two tasks (or two prompts) run with the
 same seed draw different samples, and a run killed after epoch e and resumed from its checkpoint
@@ -167,6 +174,7 @@ def optimise_embedding(
                 opt,
                 state.buffer,
                 state.buffer.training_weights(cfg.top_k, cfg.train_on),
+                x0 if cfg.baseline == "fresh" else None,
                 cfg.batch_size,
                 cfg.train_iters_per_epoch,
                 schedule,
@@ -198,13 +206,15 @@ def _train(
     opt: torch.optim.Adam,
     buffer: Buffer,
     weights: np.ndarray,
+    baseline: np.ndarray | None,
     batch_size: int,
     iters: int,
     schedule: Schedule,
     gen: torch.Generator,
 ) -> float:
     """``iters`` Adam steps of Eq. 5 on batches drawn from the buffer with probabilities ``weights``
-    (with replacement); returns the mean loss."""
+    (with replacement), less the same loss on ``baseline`` samples if given; returns the mean Eq. 5
+    loss (without the baseline)."""
     losses = []
     p = torch.from_numpy(weights)
     for _ in range(iters):
@@ -212,10 +222,16 @@ def _train(
         x0 = torch.from_numpy(buffer.points[idx.numpy()])
         t = torch.randint(0, schedule.T, (batch_size,), generator=gen)
         noise = torch.randn(x0.shape, generator=gen)
+        cond = c.expand(batch_size, -1)
         # Eq. 5: min_c E ||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 over x0 from D's top-k (its best samples)
-        loss = denoising_loss(model, x0, c.expand(batch_size, -1), t, noise, schedule)
+        loss = denoising_loss(model, x0, cond, t, noise, schedule)
+        objective = loss
+        if baseline is not None:
+            own = torch.randint(0, len(baseline), (batch_size,), generator=gen)
+            # the control variate: the loss of the epoch's own samples at the same t and noise
+            objective = loss - denoising_loss(model, torch.from_numpy(baseline[own.numpy()]), cond, t, noise, schedule)
         opt.zero_grad(set_to_none=True)
-        loss.backward()
+        objective.backward()
         opt.step()
         losses.append(float(loss.detach()))
     return float(np.mean(losses))

@@ -148,13 +148,37 @@ def test_tasks_and_prompts_draw_their_own_samples(tmp_path):
     assert np.array_equal(crawl.buffer.points, run(tmp_path, "again").buffer.points)
 
 
-def test_embedding_optimisation_raises_the_stand_in_score(tmp_path):
+def test_the_baseline_is_the_same_loss_on_the_fresh_samples():
+    # one kept sample and the same sample as the baseline: the control variate (same t, same noise)
+    # cancels Eq. 5 exactly and c stays put; without it c moves. Another t or noise for the
+    # baseline, or its sign flipped, moves c.
+    from diffusebot_cli.design.buffer import Buffer
+    from diffusebot_cli.design.embed_opt import _train
+    from diffusebot_cli.prior.schedule import Schedule
+
+    model = tiny_prior()
+    points = np.random.default_rng(0).normal(size=(1, 16, 3)).astype(np.float32)
+    buffer = Buffer.empty(16).add(points, np.ones(1, np.float32))
+    moved = {}
+    for name, baseline in (("none", None), ("fresh", points)):
+        c = torch.zeros(8, requires_grad=True)
+        opt = torch.optim.Adam([c], lr=0.05)
+        loss = _train(model, c, opt, buffer, np.ones(1), baseline, 3, 4, Schedule.cosine(), torch.Generator().manual_seed(0))
+        moved[name] = float(c.detach().abs().max())
+        assert loss > 0  # the logged loss is Eq. 5's, not the difference
+    assert moved["none"] > 0.05 and moved["fresh"] == 0.0
+
+
+@pytest.mark.parametrize("baseline", ["none", "fresh"])
+def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, baseline):
     # the loop end to end on a prior whose samples follow c (a Gaussian with mean c_0 along x) and a
     # score that rewards a larger mean x: Eq. 5 on the best samples must raise the fresh samples'
-    # score epoch by epoch against the same streams with c frozen (lr 0)
+    # score epoch by epoch against the same streams with c frozen (lr 0), with the fresh-sample
+    # baseline as without it (the stand-in prior is consistent, so the baseline only cuts noise)
     steps = ["embed_opt.epochs=6", "embed_opt.samples_per_epoch=6", "embed_opt.buffer_size=12",
              "embed_opt.min_buffer_size=6", "embed_opt.top_k=3", "embed_opt.batch_size=6",
-             "embed_opt.train_iters_per_epoch=10", "prior.steps=16", "prior.guidance_scale=1.0"]
+             "embed_opt.train_iters_per_epoch=10", "prior.steps=16", "prior.guidance_scale=1.0",
+             f"embed_opt.baseline={baseline}"]
     curves = {}
     for lr in (0.0, 0.1):
         recipe = load_recipe("crawling", "quick", SETTINGS + steps + [f"embed_opt.learning_rate={lr}"])
