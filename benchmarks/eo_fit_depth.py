@@ -9,6 +9,9 @@ size) at each learning rate, snapshotting c after each count in ``--steps``. For
 and on the bottom-k (fixed t and noise, so the numbers compare; ``--baseline fresh``: less the
 same loss on the pool, ``embed_opt.baseline``), and the scores of the n seeded
 evaluation samples paired with the null condition's (95% t interval, paired t-test, Wilcoxon).
+First it prints the cosine between Eq. 5's gradient in c at the null condition on the top-k and on
+the bottom-k (each the mean of 64 batches): near 1, fitting the best samples pulls c the way
+fitting the worst would.
 """
 
 import argparse
@@ -42,6 +45,20 @@ def fixed_loss(model, points: np.ndarray, c: torch.Tensor, schedule: Schedule, d
     noise = torch.randn(x0.shape, generator=gen)
     with torch.no_grad():
         return float(denoising_loss(model, x0, c.expand(len(x0), -1), t, noise, schedule))
+
+
+def mean_gradient(model, points: np.ndarray, c: torch.Tensor, schedule: Schedule, batches: int = 64) -> torch.Tensor:
+    """Eq. 5's gradient in c averaged over ``batches`` batches of ``points`` (each sample once per batch)."""
+    gen = torch.Generator().manual_seed(2)
+    total = torch.zeros_like(c)
+    for _ in range(batches):
+        cond = c.clone().requires_grad_(True)
+        x0 = torch.from_numpy(points)
+        t = torch.randint(0, schedule.T, (len(x0),), generator=gen)
+        noise = torch.randn(x0.shape, generator=gen)
+        denoising_loss(model, x0, cond.expand(len(x0), -1), t, noise, schedule).backward()
+        total += cond.grad
+    return total / batches
 
 
 def main() -> None:
@@ -94,6 +111,12 @@ def main() -> None:
         flush=True,
     )
 
+    for p in model.parameters():
+        p.requires_grad_(False)
+    g_top, g_bottom = mean_gradient(model, top, null_c, schedule), mean_gradient(model, bottom, null_c, schedule)
+    gradient_cosine = float(g_top @ g_bottom / (g_top.norm() * g_bottom.norm()))
+    print(f"Eq. 5's gradient at the null condition: cosine(top-k, bottom-k) {gradient_cosine:+.3f}", flush=True)
+
     run = TableRun(Path("/nonexistent"), profile=args.profile, n=args.n, seed=0, workers=args.workers)
     null = run.sample_scores(args.task, np.zeros(dim, np.float32))
     result = {
@@ -103,6 +126,7 @@ def main() -> None:
         "baseline": args.baseline,
         "n": args.n,
         "pool_scores": scores.tolist(),
+        "gradient_cosine_top_bottom": gradient_cosine,
         "null": null,
         "null_loss": {"top": fixed_loss(model, top, null_c, schedule), "bottom": fixed_loss(model, bottom, null_c, schedule)},
         "fits": {},
