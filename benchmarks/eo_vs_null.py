@@ -64,9 +64,9 @@ def main() -> None:
                               "norm": float(np.linalg.norm(c))}
                 print(f"{task} EO seed {seed}: mean {np.mean(scores):.5f}; EO - null {describe(r)} "
                       f"(EO run {eo_wall:.0f} s)", flush=True)
-            result["tasks"][task] = {"null": null, "runs": runs}
-            if args.output:
-                args.output.write_text(json.dumps(result, indent=1))
+                result["tasks"][task] = {"null": null, "runs": runs}
+                if args.output:  # after every run, so a stopped benchmark keeps its finished runs
+                    args.output.write_text(json.dumps(result, indent=1))
 
 
 if __name__ == "__main__":
