@@ -54,19 +54,23 @@ profiles:
       batch_size: 4
       learning_rate: 0.05
     codesign:
-      t_max: 400
+      # From t = 200 (Fig. 6's sweet spot) every 50, on the fill map, with sigma_scale 1.0 (Table 4 has 1e-4): here
+      # the simulator's gradient beats a random direction of its size, +0.015 (p = 0.003, n = 20), and t_max 400
+      # every 100 did not (p = 0.96). docs/RESULTS.md, 970eba4. Same cost: 5 co-design times of K = 2 steps.
+      t_max: 200
       t_min: 0
-      delta_t: 100
+      delta_t: 50
       mcmc_steps: 2
-      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      sigma_scale: 1.0
       kappa: 1.0e+4
       gamma: 0.01
       renorm_scale: 10.0
+      gradient_map: fill
   standard:
     # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
     # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
     # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
-    # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
+    # Co-design as quick (Table 4's K = 5 from t = 400 every 50 would cost 4.5x per sample).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
     robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
@@ -82,11 +86,15 @@ profiles:
       batch_size: 6
       learning_rate: 0.05
     codesign:
-      t_max: 400
+      # From t = 200 (Fig. 6's sweet spot) every 50, on the fill map, with sigma_scale 1.0 (Table 4 has 1e-4): here
+      # the simulator's gradient beats a random direction of its size, +0.015 (p = 0.003, n = 20), and t_max 400
+      # every 100 did not (p = 0.96). docs/RESULTS.md, 970eba4. Same cost: 5 co-design times of K = 2 steps.
+      t_max: 200
       t_min: 0
-      delta_t: 100
+      delta_t: 50
       mcmc_steps: 2
-      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      sigma_scale: 1.0
       kappa: 1.0e+4
       gamma: 0.01
       renorm_scale: 10.0
+      gradient_map: fill

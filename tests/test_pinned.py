@@ -70,7 +70,9 @@ def test_eq5_loss_and_gradient(prior, quadruped):
 
 def test_langevin_step(quadruped):
     recipe, _, _ = quadruped
-    stepper = _DesignStepper(load_recipe("crawling", "quick").codesign, TaskObjective(recipe, arch="cpu"), None, 20.0,
+    # the step's settings pinned here, not read from the recipe (whose co-design defaults are measured choices)
+    cfg = load_recipe("crawling", "quick", ["codesign.sigma_scale=0.1", "codesign.kappa=1e4", "codesign.renorm_scale=10"]).codesign
+    stepper = _DesignStepper(cfg, TaskObjective(recipe, arch="cpu"), None, 20.0,
                              torch.Generator().manual_seed(0))
     x_t, eps, grad = (torch.randn(64, 3, generator=torch.Generator().manual_seed(s)) for s in (1, 2, 3))
     new, score_rms, physics_rms = stepper.langevin(x_t, eps, 0.8, 0.01, grad)
@@ -85,7 +87,8 @@ def test_codesign_run_on_stand_ins():
     from .design.test_codesign import FlatnessObjective, points_robot
 
     recipe = load_recipe("crawling", "quick", ["prior.steps=32", "prior.guidance_scale=1.0", "codesign.kappa=1e4",
-                                               "codesign.delta_t=100", "codesign.mcmc_steps=2", "codesign.sigma_scale=1.0"])
+                                               "codesign.delta_t=100", "codesign.mcmc_steps=2", "codesign.sigma_scale=1.0",
+                                               "codesign.t_max=400", "codesign.t_min=0", "codesign.gradient_map=kernel"])
     prior, cond = GaussianPrior(n_ctx=64, s=0.3), torch.tensor([0.2] + [0.0] * 7)
     inside = run_codesign(recipe, prior, cond, FlatnessObjective(), points_robot, seed=5)
     assert float(inside.x0.sum()) == pytest.approx(12.257599, rel=1e-5)

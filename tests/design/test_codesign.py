@@ -52,7 +52,7 @@ def test_kappa_gamma_zero_equals_plain_sampler():
 
 
 def test_one_langevin_step_lowers_the_loss_through_the_whole_chain():
-    recipe = load_recipe("crawling", "quick", ["robotize.sap_iterations=20",
+    recipe = load_recipe("crawling", "quick", ["robotize.sap_iterations=20", "codesign.gradient_map=kernel",
                                               "codesign.kappa=1e4", "codesign.sigma_scale=1.0"])
     box = trimesh.creation.box(extents=(0.6, 0.6, 0.6))
     x0 = torch.tensor(box.sample(512, seed=0), dtype=torch.float32)
@@ -137,7 +137,7 @@ def test_codesign_end_to_end_lowers_the_loss_against_the_same_seeds_without_it()
     prior = GaussianPrior(n_ctx=64, s=0.3)
     cond = torch.tensor([0.2] + [0.0] * 7)
     settings = ["prior.steps=32", "prior.guidance_scale=1.0", "codesign.t_max=300", "codesign.delta_t=100",
-                "codesign.mcmc_steps=3", "codesign.sigma_scale=1.0", "codesign.gamma=0"]
+                "codesign.mcmc_steps=3", "codesign.sigma_scale=1.0", "codesign.gamma=0", "codesign.gradient_map=kernel"]
     losses = {}
     for kappa in (0.0, 1e4):
         recipe = load_recipe("crawling", "quick", settings + [f"codesign.kappa={kappa}"])
