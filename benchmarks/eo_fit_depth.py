@@ -9,7 +9,7 @@ size) at each learning rate, snapshotting c after each count in ``--steps``. For
 and on the bottom-k (fixed t and noise, so the numbers compare; ``--baseline fresh``: less the
 same loss on the pool, ``embed_opt.baseline``), and the scores of the n seeded
 evaluation samples paired with the null condition's (95% t interval, paired t-test, Wilcoxon).
-First it prints the cosine between Eq. 5's gradient in c at the null condition on the top-k and on
+First (and with ``--steps ""`` only) it prints the cosine between Eq. 5's gradient in c at the null condition on the top-k and on
 the bottom-k (each the mean of 64 batches): near 1, fitting the best samples pulls c the way
 fitting the worst would.
 """
@@ -116,6 +116,14 @@ def main() -> None:
     g_top, g_bottom = mean_gradient(model, top, null_c, schedule), mean_gradient(model, bottom, null_c, schedule)
     gradient_cosine = float(g_top @ g_bottom / (g_top.norm() * g_bottom.norm()))
     print(f"Eq. 5's gradient at the null condition: cosine(top-k, bottom-k) {gradient_cosine:+.3f}", flush=True)
+    if not args.steps:  # --steps "": the pool and the gradient cosine only
+        if args.output:
+            args.output.write_text(
+                json.dumps(
+                    {"task": args.task, "pool_scores": scores.tolist(), "gradient_cosine_top_bottom": gradient_cosine}, indent=1
+                )
+            )
+        return
 
     run = TableRun(Path("/nonexistent"), profile=args.profile, n=args.n, seed=0, workers=args.workers)
     null = run.sample_scores(args.task, np.zeros(dim, np.float32))
