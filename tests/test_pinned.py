@@ -71,7 +71,8 @@ def test_eq5_loss_and_gradient(prior, quadruped):
 def test_langevin_step(quadruped):
     recipe, _, _ = quadruped
     # the step's settings pinned here, not read from the recipe (whose co-design defaults are measured choices)
-    cfg = load_recipe("crawling", "quick", ["codesign.sigma_scale=0.1", "codesign.kappa=1e4", "codesign.renorm_scale=10"]).codesign
+    pinned = ["codesign.sigma_scale=0.1", "codesign.kappa=1e4", "codesign.renorm_scale=10"]
+    cfg = load_recipe("crawling", "quick", pinned).codesign
     stepper = _DesignStepper(cfg, TaskObjective(recipe, arch="cpu"), None, 20.0,
                              torch.Generator().manual_seed(0))
     x_t, eps, grad = (torch.randn(64, 3, generator=torch.Generator().manual_seed(s)) for s in (1, 2, 3))

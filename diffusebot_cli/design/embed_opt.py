@@ -13,8 +13,10 @@ of D with score-softmax weights), so c is fitted to the samples selected for the
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
 log p(x0 | c) in c is zero (the score identity), so for a prior consistent with its sampler the
 baseline changes nothing in expectation. Ours is not: at the null condition Eq. 5's gradient on
-crawling's best 6 samples has cosine 0.9 with the gradient on its worst 6, a pull toward the
-sampler's own output that fitting the top-k follows whatever the score (docs/RESULTS.md).
+crawling's best 6 samples has cosine 0.87 with the gradient on its worst 6, a pull toward the
+sampler's own output that fitting the top-k follows whatever the score. Removing it did not make
+the runs beat the null condition more often (one of three on crawling either way; docs/RESULTS.md),
+so ``none`` stays the default.
 
 All randomness of epoch e comes from generators seeded with (seed, stream, e, purpose), where the
 stream is a hash of the task and the starting condition, so two tasks (or two prompts) run with the
