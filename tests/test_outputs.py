@@ -152,7 +152,10 @@ def test_ctrl_c_exits_130_saying_so_and_writes_nothing(tmp_path):
 
     proc = subprocess.Popen([sys.executable, "-m", "diffusebot_cli", "generate", "--prompt", "a ball", "--n", "500",
                              "-o", "g.h5", "--png", "g.png"], cwd=tmp_path, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, PYTHONPATH=str(REPO)))
+                            env=dict(os.environ, PYTHONPATH=str(REPO)),
+                            # a suite started in the background (`make test &`) inherits SIGINT ignored, and Python
+                            # keeps an ignored SIGINT ignored; a user's terminal gives the default disposition
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(12)  # well into sampling (imports take a few seconds, more on a loaded machine)
     for _ in range(20):  # again every 5 s while it runs: under load the first may land mid-import
         proc.send_signal(signal.SIGINT)

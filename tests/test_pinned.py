@@ -3,9 +3,13 @@ gradient, one Eq. 5 loss and gradient, one Langevin step. A change of behaviour 
 chain changes one of them; a refactor must leave them as they are. Update a value only with a
 change that means to alter it, and say so in its commit."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
+import trimesh
+from scipy.spatial import cKDTree
 
 from diffusebot_cli.design.codesign import _DesignStepper, run_codesign
 from diffusebot_cli.design.objective import TaskObjective
@@ -16,7 +20,6 @@ from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.gradmap import fill_from_sample, solid_from_sample
 from diffusebot_cli.robotize.points import robotize_points
 from diffusebot_cli.robotize.primitives import primitive_mesh
-from diffusebot_cli.robotize.synthetic import noisy_sample
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +27,25 @@ def prior():
     return load_prior(None)[0]
 
 
+# noisy_sample(primitive_mesh("quadruped", [1, 1, 1]), seed=0), frozen as made with manifold3d 3.5.5: the same
+# union triangulated otherwise (4.0 merges a vertex) moves every surface sample, so the chain starts from the file
+QUADRUPED_SAMPLE = Path(__file__).parent / "data" / "quadruped_noisy_sample.npy"
+
+
 @pytest.fixture(scope="module")
 def quadruped():
     recipe = load_recipe("crawling", "quick", ["sim.frames=5"])
-    points = noisy_sample(primitive_mesh("quadruped", [1.0, 1.0, 1.0]), seed=0)
+    points = np.load(QUADRUPED_SAMPLE)
     return recipe, points, robotize_points(points, recipe)
+
+
+def test_the_frozen_sample_lies_on_the_quadruped_made_today():
+    # the file must stay a sample of the shape the generator makes, however it is triangulated: 90% of its
+    # points within 0.04 of today's surface (0.026 measured; a box's sample 0.125, a sphere's 0.169)
+    mesh = primitive_mesh("quadruped", [1.0, 1.0, 1.0])
+    surface = trimesh.sample.sample_surface(mesh, 20000, seed=1)[0]
+    distance = cKDTree(surface).query(np.load(QUADRUPED_SAMPLE))[0]
+    assert np.quantile(distance, 0.9) < 0.04
 
 
 def test_seeded_sample(prior):
