@@ -4,7 +4,8 @@ Usage: python benchmarks/gripping_touch.py [--n 20] [--seed 0] [--workers 2]
 Draws ``n`` null-condition samples with the seeds Table 1's "none" row uses (``seed + i``),
 robotizes each as the gripping finger, simulates it with the prescribed controller and reports
 how many move the object (its centre of mass displaced by more than 1e-4 at some frame), the
-lift at frame 50 (the fingers closed) and the metric (the lift at the last frame). Runs against
+lift at frame 50 (the fingers closed), the lift at the last frame (after the release) and the
+metric (the lift at ``setup.lift_frame``). Runs against
 whatever ``diffusebot_cli`` is importable, so ``PYTHONPATH=<old checkout>`` measures older code.
 """
 
@@ -42,6 +43,7 @@ def score(points: np.ndarray) -> dict:
         "failed": bool(traj.failed),
         "touched": bool(moved.max() > TOUCH),
         "lift_50": float(c[min(50, len(c) - 1), 1] - c[0, 1]),
+        "lift_last": float(c[-1, 1] - c[0, 1]),
         "metric": float(task.metric(traj, episode)),
         "finger_height": float(np.ptp(finger[:, 1])),
     }
@@ -66,9 +68,11 @@ def main() -> None:
         rows = list(pool.map(score, clouds))
     touched = sum(r["touched"] for r in rows)
     lifts = np.array([r["lift_50"] for r in rows])
+    last = np.array([r["lift_last"] for r in rows])
     metrics = np.array([r["metric"] for r in rows])
     print(json.dumps(rows))
-    print(f"touched {touched} of {len(rows)}; lift at frame 50 mean {lifts.mean():.5f} (max {lifts.max():.5f}); "
+    print(f"touched {touched} of {len(rows)}; lift at frame 50 mean {lifts.mean():.5f} sd {lifts.std(ddof=1):.5f} "
+          f"(max {lifts.max():.5f}); at the last frame mean {last.mean():.5f} sd {last.std(ddof=1):.5f}; "
           f"metric mean {metrics.mean():.5f}; finger height median {np.median([r['finger_height'] for r in rows]):.4f}")
 
 

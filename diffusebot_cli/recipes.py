@@ -107,6 +107,8 @@ class GrippingSetup(TaskSetup):
     finger_gap: float = _f(0.005, "gap between the finger's inner side (beside the cube) and the cube")
     mirror_finger: bool = _f(True, "the second finger is a mirror copy of the designed one")
     glued_base: bool = _f(True, "the base is glued to the upper boundary")
+    lift_frame: int = _f(50, "frame whose lift is the metric (-1: the last; a shorter episode reads its last): 50 ends the "
+                             "closing ramp, where the fingers hold the cube; the prescribed release drops it in 5 frames")
 
 
 @dataclass
@@ -453,6 +455,8 @@ def check_recipe(recipe: Recipe) -> None:
         (0 <= recipe.sim.poisson_ratio < 0.5, "sim.poisson_ratio must lie in [0, 0.5)"),
         (recipe.sim.density > 0, "sim.density must be positive"),
         (recipe.setup.actuator_groups >= 0, "setup.actuator_groups must not be negative"),
+        (getattr(recipe.setup, "lift_frame", -1) == -1 or recipe.setup.lift_frame >= 1,
+         "setup.lift_frame must be -1 (the last frame) or a frame from 1 on"),
         (
             len(recipe.setup.fibre_direction) == 3 and any(v != 0 for v in recipe.setup.fibre_direction),
             "setup.fibre_direction must be a non-zero vector of 3 entries",

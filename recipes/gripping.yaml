@@ -14,6 +14,9 @@ setup:
   finger_gap: 0.005
   mirror_finger: true
   glued_base: true
+  # the metric's frame H: 50 ends the closing ramp, where the fingers hold the cube; the release that
+  # follows drops it within 5 frames, so the last frame (-1) reads a dropped cube (docs/simulator.md)
+  lift_frame: 50
   actuator_groups: 2
   actuator_axes: x
   fibre_direction: [0.0, 1.0, 0.0]

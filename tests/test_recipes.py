@@ -86,6 +86,11 @@ def test_bad_overrides_name_the_key(override, message):
     assert message in str(info.value)
 
 
+def test_a_gripping_lift_frame_before_the_first_is_refused():
+    with pytest.raises(RecipeError, match="setup.lift_frame must be -1 .the last frame. or a frame from 1 on"):
+        load_recipe("gripping", overrides=["setup.lift_frame=0"])
+
+
 def test_bad_recipe_files(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("task: crawling\nprofiles: {quick: {sim: {frames: 10, wings: 2}}}\n")

@@ -85,6 +85,23 @@ def test_gripping_closing_fingers_lift_the_cube():
     assert ep.sim.particles.glued.any() and (ep.sim.particles.body == 1).any()
 
 
+def test_gripping_reads_the_lift_where_the_fingers_hold_the_cube():
+    # the closing ramp ends at frame 50 and the release drops the cube: the metric is frame 50's lift, not the last's
+    finger = robots.split(robots.box([0.02, 0.08, 0.04], H), 0)
+    recipe = load_recipe("gripping")
+    ep = get_task("gripping").build(finger, recipe, arch="cpu")
+    with torch.no_grad():
+        traj = ep.run()
+    y = traj.positions()[:, torch.from_numpy(ep.sim.particles.body == 1), 1].double().mean(1)
+    held, last = float(y[50] - y[0]), float(y[-1] - y[0])
+    assert get_task("gripping").metric(traj, ep) == pytest.approx(held, rel=1e-4)
+    assert held > 2 * last > 0  # the box finger lifts the cube ~21 mm held, ~4 mm after the release
+    short = load_recipe("gripping", overrides=["sim.frames=20"])
+    assert get_task("gripping").build(finger, short, arch="cpu").info["lift_frame"] == 20
+    last_frame = load_recipe("gripping", overrides=["setup.lift_frame=-1"])
+    assert get_task("gripping").build(finger, last_frame, arch="cpu").info["lift_frame"] == 100
+
+
 def test_both_gripping_fingers_carry_the_design_gradient():
     # the mirrored finger starts at the designed one reflected through x = 0 and, differentiably,
     # follows it: d loss / d design must include what the right finger feels

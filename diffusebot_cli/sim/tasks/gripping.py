@@ -1,6 +1,8 @@
 """Gripping: a 0.03 cube rests on the ground between the two fingers of a parallel gripper;
 metric: the cube's vertical lift y_H - y_0 (appendix; signed, so a pushed-down cube scores below
-zero).
+zero), read at H = ``setup.lift_frame``: 50, where the closing ramp ends and the fingers hold the
+cube. The prescribed second ramp opens them and the cube falls back within 5 frames, so the last
+frame reads where a dropped cube rests (docs/simulator.md, "Gripping").
 
 The designed robot is one finger; the other is its mirror copy through the cube's centre plane
 (x = 0). Both hang from a glued base slab (their top layer of particles is glued to it). The
@@ -89,13 +91,15 @@ class Gripping(Task):
         allp = Particles.concat(parts + [cube])
         plo, phi = allp.x.min(0), allp.x.max(0)
         scene = make_scene(recipe, plo - [0.02, 0, 0.02], phi + [0.02, 0.02, 0.02])
+        lift_frame = frames if st.lift_frame == -1 else min(st.lift_frame, frames)
         return Episode(self.name, sim_for(recipe, scene, allp, arch), frames,
                        default_controller(robot, recipe, frames), len(robot.positions), offset,
-                       mirror_x=mirror_x)
+                       info={"lift_frame": lift_frame}, mirror_x=mirror_x)
 
     def lift(self, traj, ep: Episode) -> torch.Tensor:
         mask = ep.sim.particles.body == 1
-        return com(frame_positions(traj, -1), ep, mask)[1] - com(frame_positions(traj, 0), ep, mask)[1]
+        held = frame_positions(traj, ep.info["lift_frame"])
+        return com(held, ep, mask)[1] - com(frame_positions(traj, 0), ep, mask)[1]
 
     def metric(self, traj, ep: Episode) -> float:
         return float(self.lift(traj, ep).detach())
