@@ -192,7 +192,9 @@ def generate_command(
         str, typer.Option("--sampler", help="ddpm (ancestral; keeps thin parts such as legs) or ddim (deterministic)")
     ] = "ddpm",
     guidance: Annotated[float, typer.Option("--guidance", help="classifier-free guidance scale s (Eq. 3)")] = 3.0,
-    embedding: Annotated[Path | None, typer.Option("--embedding", help="condition from an embedding .h5/.npy")] = None,
+    embedding: Annotated[
+        str | None, typer.Option("--embedding", help="condition from an embedding .h5/.npy, or null (the null condition)")
+    ] = None,
     task: Annotated[str | None, typer.Option("--task", help="use the shipped embedding of this task")] = None,
     feedback: Annotated[str | None, typer.Option("--feedback", help="human feedback text composed in")] = None,
     feedback_scale: Annotated[float, typer.Option("--feedback-scale", help="guidance scale of --feedback")] = 1.0,
@@ -215,9 +217,10 @@ def generate_command(
 
     if sampler not in ("ddim", "ddpm"):
         raise DiffusebotError(f"--sampler must be ddim or ddpm, got '{sampler}'")
-    check_output(output, "-o", kind="samples", inputs=[embedding, weights])
-    check_output(ply, "--ply", folder=True, inputs=[embedding, weights])
-    check_output(png, "--png", suffixes=(".png",), inputs=[embedding, weights])
+    condition_file = None if embedding in (None, "null") else Path(embedding)
+    check_output(output, "-o", kind="samples", inputs=[condition_file, weights])
+    check_output(ply, "--ply", folder=True, inputs=[condition_file, weights])
+    check_output(png, "--png", suffixes=(".png",), inputs=[condition_file, weights])
     seed = ctx.obj.seed if seed is None else seed
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
@@ -229,7 +232,7 @@ def generate_command(
             steps=steps,
             method=sampler,
             guidance=guidance,
-            embedding=embedding,
+            embedding=condition_file or embedding,
             task=task,
             feedback=feedback,
             feedback_scale=feedback_scale,

@@ -77,7 +77,7 @@ def generate_samples(
     steps: int = 128,
     method: str = "ddpm",
     guidance: float = 3.0,
-    embedding: Path | None = None,
+    embedding: Path | str | None = None,
     task: str | None = None,
     feedback: str | None = None,
     feedback_scale: float = 1.0,
@@ -87,9 +87,10 @@ def generate_samples(
     precision: str = "fp32",
     device: str = "cpu",
 ) -> Generated:
-    """Draw ``n`` samples.  Exactly one of ``prompt``, ``embedding`` (file) or ``task`` (a shipped
-    task embedding) is the primary condition, guided with scale ``guidance`` (Eq. 3); ``feedback``
-    text is composed with it at ``feedback_scale`` (appendix "Incorporating human feedback")."""
+    """Draw ``n`` samples.  Exactly one of ``prompt``, ``embedding`` (a file, or ``"null"`` for the
+    null condition, zeros) or ``task`` (a shipped task embedding) is the primary condition, guided
+    with scale ``guidance`` (Eq. 3); ``feedback`` text is composed with it at ``feedback_scale``
+    (appendix "Incorporating human feedback")."""
     given = [name for name, v in (("`prompt`", prompt), ("`embedding`", embedding), ("`task`", task))
              if v is not None]
     if len(given) != 1:
@@ -112,6 +113,8 @@ def generate_samples(
     parents: list[Path] = []
     if prompt is not None:
         cond = _text(prompt, "`prompt`", meta["encoder"])
+    elif isinstance(embedding, str) and embedding == "null":
+        cond = np.zeros(dim, np.float32)
     elif embedding is not None:
         cond = load_embedding_file(embedding, dim)
         parents.append(Path(embedding))

@@ -39,6 +39,17 @@ def test_generate_from_embedding_artifact(run_cli, tmp_path):
     np.testing.assert_array_equal(read_artifact(tmp_path / "s.h5").data["embedding"], vec)
 
 
+def test_generate_from_the_null_condition_is_the_zero_embedding(run_cli, tmp_path):
+    np.save(tmp_path / "zeros.npy", np.zeros(384, np.float32))
+    args = ["--n", "1", "--steps", "2", "--points", "32", "--seed", "3"]
+    for name, condition in (("null", "null"), ("zeros", tmp_path / "zeros.npy")):
+        proc = run_cli("generate", "--embedding", condition, *args, "-o", tmp_path / f"{name}.h5")
+        assert proc.returncode == 0, proc.stderr
+    null, zeros = (read_artifact(tmp_path / f"{name}.h5").data for name in ("null", "zeros"))
+    assert not null["embedding"].any()
+    np.testing.assert_array_equal(null["points"], zeros["points"])
+
+
 def test_bad_input_exits_2(run_cli, tmp_path):
     assert_one_line_error(run_cli("generate", "--prompt", "  ", "-o", tmp_path / "s.h5"), "--prompt is empty")
     np.save(tmp_path / "short.npy", np.zeros(10, np.float32))
