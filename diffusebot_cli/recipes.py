@@ -455,7 +455,7 @@ def check_recipe(recipe: Recipe) -> None:
         (0 <= recipe.sim.poisson_ratio < 0.5, "sim.poisson_ratio must lie in [0, 0.5)"),
         (recipe.sim.density > 0, "sim.density must be positive"),
         (recipe.setup.actuator_groups >= 0, "setup.actuator_groups must not be negative"),
-        (getattr(recipe.setup, "lift_frame", -1) == -1 or recipe.setup.lift_frame >= 1,
+        (not isinstance(recipe.setup, GrippingSetup) or recipe.setup.lift_frame == -1 or recipe.setup.lift_frame >= 1,
          "setup.lift_frame must be -1 (the last frame) or a frame from 1 on"),
         (
             len(recipe.setup.fibre_direction) == 3 and any(v != 0 for v in recipe.setup.fibre_direction),
