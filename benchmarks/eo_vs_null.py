@@ -7,6 +7,10 @@ For each task: the null condition's n seeded samples (seeds 0..n-1, Table 1's "n
 each run seed an ``embed_opt_for_task`` run from scratch and the same n samples from its final c.
 Prints each run's paired difference from null (95% t interval, paired t-test and Wilcoxon
 p-values) and the run's cost; the JSON keeps the per-seed scores and each run's history.
+
+``python benchmarks/eo_vs_null.py --compare A.json B.json`` runs nothing: for every task and run
+seed in both files it prints B - A, paired over the same n samples (two settings of Algorithm 1
+compared run seed by run seed).
 """
 
 import argparse
@@ -26,6 +30,17 @@ from diffusebot_cli.runs.embed_opt import embed_opt_for_task
 from diffusebot_cli.runs.paper_tables import TableRun
 
 
+def compare(a_path: Path, b_path: Path) -> None:
+    a, b = (json.loads(p.read_text())["tasks"] for p in (a_path, b_path))
+    for task in sorted(set(a) & set(b)):
+        if a[task]["null"] != b[task]["null"]:
+            print(f"{task}: the two files' null rows differ, so their samples are not paired")
+            continue
+        for seed in sorted(set(a[task]["runs"]) & set(b[task]["runs"]), key=int):
+            r = paired(b[task]["runs"][seed]["scores"], a[task]["runs"][seed]["scores"])
+            print(f"{task} run seed {seed}: B - A {describe(r)}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--tasks", default="crawling,landing")
@@ -35,7 +50,11 @@ def main() -> None:
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("-o", "--output", type=Path)
+    parser.add_argument("--compare", nargs=2, type=Path, metavar=("A", "B"), help="print B - A per task and run seed")
     args = parser.parse_args()
+    if args.compare:
+        compare(*args.compare)
+        return
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
     # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
     torch.set_num_threads(1)

@@ -40,7 +40,7 @@ def plot(tasks: dict[str, dict], path: Path, title: str) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.ticker import MaxNLocator
 
-    fig, axes = plt.subplots(1, len(tasks), figsize=(2.6 * len(tasks), 2.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(tasks), figsize=(max(2.6 * len(tasks), 4.6), 2.6), squeeze=False)
     for ax, (task, run) in zip(axes[0], tasks.items(), strict=True):
         h = run["history"]
         epochs = np.arange(1, len(h["mean_score"]) + 1)

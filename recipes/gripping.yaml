@@ -93,6 +93,10 @@ profiles:
       top_k: 6
       batch_size: 6
       learning_rate: 0.05
+      # Eq. 5 less the same loss on the epoch's own samples: without it 2 of 3 runs pull c to the corpus's
+      # thin-legged tables and fall below null (p <= 9e-4); with it 2 of 3 beat null (p <= 0.003), none
+      # falls below, and each run seed scores as well or better (docs/RESULTS.md, 31782fb)
+      baseline: fresh
     codesign:
       t_max: 400
       t_min: 0
