@@ -95,7 +95,8 @@ profiles:
       learning_rate: 0.05
       # Eq. 5 less the same loss on the epoch's own samples: without it 2 of 3 runs pull c to the corpus's
       # thin-legged tables and fall below null (p <= 9e-4); with it 2 of 3 beat null (p <= 0.003), none
-      # falls below, and each run seed scores as well or better (docs/RESULTS.md, 31782fb)
+      # falls below, and each run seed scores as well or better (docs/RESULTS.md, 31782fb); at quick it is
+      # worse in 2 of 3 runs, so quick keeps none
       baseline: fresh
     codesign:
       t_max: 400
