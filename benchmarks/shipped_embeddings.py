@@ -7,7 +7,8 @@ Runs ``embed_opt_for_task`` (Algorithm 1 from the null condition) per task, keep
 per-epoch history and final c in the JSON, prints the pairwise cosine of the final embeddings and
 draws the per-task curves (each epoch's fresh-sample mean and the top-k mean). ``--write`` copies
 each final c over the shipped file; without it nothing in the package changes. A task already in
-the JSON (same profile, seed and settings) is not run again, so a killed run resumes by task.
+the JSON with the same content key (recipe, seed, weights, condition and scoring code, as an
+embed-opt checkpoint's) is not run again, so a killed run resumes by task.
 """
 
 import argparse
@@ -20,10 +21,10 @@ import numpy as np
 import torch
 
 from diffusebot_cli.artifacts import read_artifact
-from diffusebot_cli.design.cache_key import code_hash
+from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.runs.embed_opt import embed_opt_for_task
+from diffusebot_cli.runs.embed_opt import checkpoint_parts, embed_opt_for_task
 from diffusebot_cli.sim.tasks import TASKS
 
 
@@ -71,18 +72,23 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)  # the main process samples batch-of-one while workers simulate
 
-    settings = {"profile": args.profile, "seed": args.seed, "sets": args.sets, "code": code_hash()}
+    settings = {"profile": args.profile, "seed": args.seed, "sets": args.sets}
     result = json.loads(args.output.read_text()) if args.output.exists() else {}
     if {k: result.get(k) for k in settings} != settings:
         result = {**settings, "tasks": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for task in args.tasks.split(","):
-            if task not in result["tasks"]:
+            recipe = load_recipe(task, args.profile, args.sets)
+            # the embed-opt checkpoint's own content key: recipe, seed, weights, condition, scoring code
+            key = checkpoint_parts(recipe, seed=args.seed, weights_sha256=weights_hash(recipe.prior.weights or None),
+                                   prompt_embedding=None)
+            if result["tasks"].get(task, {}).get("key") != key:
                 start = time.perf_counter()
                 out = Path(tmp) / task / "embedding.h5"
-                state = embed_opt_for_task(load_recipe(task, args.profile, args.sets), out, seed=args.seed, workers=args.workers)
+                state = embed_opt_for_task(recipe, out, seed=args.seed, workers=args.workers)
                 c = read_artifact(out, "embedding").data["embedding"]
                 result["tasks"][task] = {
+                    "key": key,
                     "history": state.history,
                     "embedding": [float(v) for v in c],
                     "norm": float(np.linalg.norm(c)),

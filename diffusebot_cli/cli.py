@@ -232,7 +232,7 @@ def generate_command(
             steps=steps,
             method=sampler,
             guidance=guidance,
-            embedding=condition_file or embedding,
+            embedding=embedding,
             task=task,
             feedback=feedback,
             feedback_scale=feedback_scale,

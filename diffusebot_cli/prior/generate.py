@@ -113,7 +113,7 @@ def generate_samples(
     parents: list[Path] = []
     if prompt is not None:
         cond = _text(prompt, "`prompt`", meta["encoder"])
-    elif isinstance(embedding, str) and embedding == "null":
+    elif embedding == "null":
         cond = np.zeros(dim, np.float32)
     elif embedding is not None:
         cond = load_embedding_file(embedding, dim)
