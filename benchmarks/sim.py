@@ -7,6 +7,7 @@ table for docs/BENCHMARKS.md.
     python benchmarks/sim.py --json /tmp/sim_bench.jsonl                     # tasks x profiles
     python benchmarks/sim.py --only peer --genesis-python /tmp/gs/bin/python   # + the Genesis scene
     python benchmarks/sim.py --only cold                                       # cold compile
+    python benchmarks/sim.py --only batch                  # several robots in one rollout vs a pool
 
 Task rows: the quadruped primitive robotized for each task, the prescribed controller, the full
 horizon (recipe frames x substeps). "fwd" is a rollout without gradients; "fwd+bwd" records the
@@ -20,6 +21,7 @@ our solver on the task-sized grid and on a dense unit-cube grid.
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import json
 import os
 import platform
@@ -34,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # the shared folder beside the repository (``../shared/peers/``), wherever the checkout lives
 PEER = Path(__file__).resolve().parent.parent.parent / "shared" / "peers" / "genesis_mpm.py"
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
+BATCH_GAP_CELLS = 6  # empty cells between two robots of a batched rollout (a stencil reaches 1.5)
 
 
 def peak_rss_mb() -> float:
@@ -160,6 +163,68 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     return out
 
 
+def worker_batch(batch: int, grad: bool) -> dict:
+    """``batch`` copies of crawling's quick robot side by side along z in one grid, one rollout.
+
+    The copies are ``BATCH_GAP_CELLS`` empty cells apart, more than a stencil and a frame's travel,
+    so no two touch a node; they share the four actuator groups, which the prescribed controller
+    drives alike. What a batched solver would pay per robot-substep on this machine."""
+    import dataclasses
+
+    import numpy as np
+    import torch
+
+    torch.set_num_threads(1)
+    from diffusebot_cli.recipes import load_recipe
+    from diffusebot_cli.robotize.primitives import primitive_mesh
+    from diffusebot_cli.robotize.robot import robot_from_mesh
+    from diffusebot_cli.sim.mpm import Simulation
+    from diffusebot_cli.sim.rollout import rollout
+    from diffusebot_cli.sim.scene import Particles
+    from diffusebot_cli.sim.tasks import RobotSpec, get_task
+
+    recipe = load_recipe("crawling", profile="quick")
+    robot = robot_from_mesh(primitive_mesh("quadruped", recipe.setup.workspace), recipe)
+    task = get_task("crawling")
+    ep = task.build(RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness), recipe, arch="cpu")
+    one, scene = ep.sim.particles, ep.sim.scene
+    pitch = int(np.ceil(np.ptp(one.x[:, 2]) / scene.dx)) + BATCH_GAP_CELLS
+    parts = Particles.concat([dataclasses.replace(one, x=one.x + [0.0, 0.0, b * pitch * scene.dx]) for b in range(batch)])
+    dims = (scene.dims[0], scene.dims[1], scene.dims[2] + (batch - 1) * pitch)
+    sim = Simulation(dataclasses.replace(scene, dims=dims), parts, arch="cpu")
+    frames, sub = ep.frames, ep.frames * scene.substeps
+
+    def run(with_grad: bool, n_frames: int = frames):
+        x0 = torch.from_numpy(sim.initial_state()[:, 0:3]).requires_grad_(with_grad)
+        with torch.enable_grad() if with_grad else torch.no_grad():
+            traj = rollout(sim, ep.controller, n_frames, x0=x0)
+            loss = traj.positions()[-1][:, 0].mean()
+        if with_grad:
+            loss.backward()
+        return traj
+
+    run(grad, 1)  # compile / load the kernels
+    out = dict(kind="batch", batch=batch, particles=sim.n, cells=sim.scene.n_cells, substeps=sub,
+               threads=os.environ.get("TI_CPU_MAX_NUM_THREADS", "taichi default (all cores)"))
+    t0, c0 = time.perf_counter(), time.process_time()
+    traj = run(False)
+    wall = time.perf_counter() - t0
+    x = traj.positions()
+    n1 = one.n
+    travel = [float((x[-1][b * n1:(b + 1) * n1, 0] - x[0][b * n1:(b + 1) * n1, 0]).mean()) for b in range(batch)]
+    out.update(fwd_s=round(wall, 3), fwd_cpu_s=round(time.process_time() - c0, 3),
+               fwd_robot_substeps_per_s=round(batch * sub / wall, 1), travel_first_last=[travel[0], travel[-1]],
+               failed=traj.failed)
+    if grad:
+        t1, c1 = time.perf_counter(), time.process_time()
+        run(True)
+        wall = time.perf_counter() - t1
+        out.update(fwdbwd_s=round(wall, 3), fwdbwd_cpu_s=round(time.process_time() - c1, 3),
+                   fwdbwd_robot_substeps_per_s=round(batch * sub / wall, 1))
+    out["peak_rss_mb"] = round(peak_rss_mb(), 1)
+    return out
+
+
 # ------------------------------------------------------------------------------------ driver
 
 
@@ -229,6 +294,22 @@ def table(path: Path) -> str:
                 pss = r["particle_substeps_per_s"]
             fmt = lambda v: "" if v is None else f"{v:.2f}"  # noqa: E731
             out.append(f"| {name} | {grid} | {r['fwd_s']:.2f} | {fmt(fcpu)} | {pss / 1e6:.2f} | {fmt(fb)} | {fmt(fbcpu)} |")
+    batched = [r for r in rows if r.get("kind") in ("pool", "batch") and "error" not in r]
+    if batched:
+        out += ["", "| crawling quick robots (3,160 particles, 1,700 substeps) | robots | cells | fwd robot-substeps/s "
+                "| fwd+bwd robot-substeps/s | CPU s per robot, fwd / fwd+bwd |", "|---|---:|---:|---:|---:|---:|"]
+        for r in batched:
+            if r["kind"] == "pool":
+                runs = r["runs"]
+                fwd = sum(x["substeps"] / x["fwd_s"] for x in runs)
+                fb = sum(x["substeps"] / x["fwdbwd_s"] for x in runs)
+                cpu = sum(x["fwd_cpu_s"] for x in runs) / len(runs), sum(x["fwd_cpu_s"] + x["bwd_cpu_s"] for x in runs) / len(runs)
+                out.append(f"| process pool, {r['workers']} one-thread workers at once | {len(runs)} | {runs[0]['cells']:,} | "
+                           f"{fwd:.0f} | {fb:.0f} | {cpu[0]:.2f} / {cpu[1]:.2f} |")
+            else:
+                out.append(f"| one rollout, batch {r['batch']} side by side (2 threads) | {r['batch']} | {r['cells']:,} | "
+                           f"{r['fwd_robot_substeps_per_s']:.0f} | {r['fwdbwd_robot_substeps_per_s']:.0f} | "
+                           f"{r['fwd_cpu_s'] / r['batch']:.2f} / {r['fwdbwd_cpu_s'] / r['batch']:.2f} |")
     return "\n".join(out) + "\n"
 
 
@@ -236,7 +317,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--worker", nargs="*", help=argparse.SUPPRESS)
     p.add_argument("--json", type=Path, default=None, help="append result lines here")
-    p.add_argument("--only", choices=["tasks", "peer", "horizon", "cold"], nargs="*", default=["tasks", "peer", "horizon"])
+    p.add_argument("--only", choices=["tasks", "peer", "horizon", "cold", "batch"], nargs="*",
+                   default=["tasks", "peer", "horizon"])
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--profiles", default="quick,paper")
     p.add_argument("--genesis-python", default="/tmp/gs/bin/python")
@@ -250,6 +332,8 @@ def main() -> None:
         if kind == "task":
             task, profile, frames, grad = rest
             res = worker_task(task, profile, None if frames == "-" else int(frames), grad == "1")
+        elif kind == "batch":
+            res = worker_batch(int(rest[0]), rest[1] == "1")
         else:
             layout, grad, steps = rest
             res = worker_cube(layout, grad == "1", int(steps))
@@ -277,6 +361,15 @@ def main() -> None:
     if "horizon" in a.only:
         for frames in (10, 100):
             emit({**spawn(["--worker", "task", "crawling", "quick", str(frames), "1"]), "kind": "horizon"})
+    if "batch" in a.only:
+        # the process pool's side: two one-robot rollouts at once, a Taichi thread each
+        one_thread = {"TI_CPU_MAX_NUM_THREADS": "1"}
+        with concurrent.futures.ThreadPoolExecutor(2) as pool:
+            pair = list(pool.map(lambda _: spawn(["--worker", "task", "crawling", "quick", "-", "1"], env=one_thread),
+                                 range(2)))
+        emit({"kind": "pool", "workers": 2, "runs": pair})
+        for batch in (1, 4, 16):
+            emit(spawn(["--worker", "batch", str(batch), "1"]))
     if "peer" in a.only:
         for layout in ("task", "dense"):
             emit(spawn(["--worker", "cube", layout, "1" if layout == "task" else "0", "100"]))

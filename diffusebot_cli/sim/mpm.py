@@ -162,12 +162,8 @@ class Simulation:
     # ------------------------------------------------------------------ one frame
     def _substeps_forward(self) -> None:
         k, n, nc = self.solver.k, self.n, self.scene.n_cells
-        k.clear_grid(nc)
         for s in range(self.scene.substeps):
-            k.stress(s, n)
-            k.p2g(s, n)
-            k.grid_op(s, nc)
-            k.g2p(s, n)
+            k.substep(s, n, nc)
 
     def forward_frame(self, state: np.ndarray, act: np.ndarray) -> np.ndarray:
         """Advance a packed state by one frame (``substeps`` substeps) under actuation ``act``."""
@@ -196,11 +192,10 @@ class Simulation:
         self._substeps_forward()  # recompute the frame's substeps from its checkpoint
         k.clear_grads(n, nc)
         k.load_state_grad(S, n, np.ascontiguousarray(grad_out, dtype=self.np_dtype))
+        k.g2p_adjoint(S - 1, n)
         for s in reversed(range(S)):
-            k.g2p_adjoint(s, n)
             k.grid_op.grad(s, nc)
-            k.p2g_adjoint(s, n)
-            k.stress_adjoint(s, n)
+            k.particle_adjoint(s, n)  # and substep s - 1's g2p adjoint
         k.reduce_act_grad(n)
         g_state = np.empty((n, STATE_DIM), dtype=self.np_dtype)
         k.store_state_grad(0, n, g_state)

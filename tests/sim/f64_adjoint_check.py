@@ -3,20 +3,40 @@
 Run as its own process (``python -m tests.sim.f64_adjoint_check``; Taichi picks its float type once
 per process) by ``test_adjoints.py``. One frame of the gradient-check block (oblique fibres, a glued
 face, two actuator groups, moving) is recomputed, a random output gradient is pulled back through
-its 17 substeps once with ``g2p_adjoint / p2g_adjoint / stress_adjoint`` and once with
-``g2p.grad / p2g.grad / stress.grad``, and the largest relative differences are printed as JSON.
+its 17 substeps once with the product's ``g2p_adjoint`` / ``particle_adjoint`` and once with
+Taichi's autodiff of one kernel per forward loop (stress, scatter, gather), built here from the
+same per-particle functions the product's ``substep`` runs, and the largest relative differences
+are printed as JSON.
 """
 
-from __future__ import annotations
 
 import json
 
 import numpy as np
+import taichi as ti
 
 from diffusebot_cli.sim.mpm import Simulation
 from diffusebot_cli.sim.runtime import init_taichi
 from diffusebot_cli.sim.scene import Particles
 from tests.sim.f64_gradcheck import check_block
+
+
+@ti.kernel
+def stress(k: ti.template(), s: ti.i32, n: ti.i32):
+    for p in range(n):
+        k.stress_particle(s, p)
+
+
+@ti.kernel
+def p2g(k: ti.template(), s: ti.i32, n: ti.i32):
+    for p in range(n):
+        k.p2g_particle(s, p)
+
+
+@ti.kernel
+def g2p(k: ti.template(), s: ti.i32, n: ti.i32):
+    for p in range(n):
+        k.g2p_particle(s, p)
 
 
 def main() -> None:
@@ -37,11 +57,17 @@ def main() -> None:
         sim._substeps_forward()
         k.clear_grads(n, nc)
         k.load_state_grad(S, n, np.ascontiguousarray(g_out))
+        if hand:
+            k.g2p_adjoint(S - 1, n)
         for s in reversed(range(S)):
-            (k.g2p_adjoint if hand else k.g2p.grad)(s, n)
+            if not hand:
+                g2p.grad(k, s, n)
             k.grid_op.grad(s, nc)
-            (k.p2g_adjoint if hand else k.p2g.grad)(s, n)
-            (k.stress_adjoint if hand else k.stress.grad)(s, n)
+            if hand:
+                k.particle_adjoint(s, n)  # and substep s - 1's g2p adjoint
+            else:
+                p2g.grad(k, s, n)
+                stress.grad(k, s, n)
         if hand:
             k.reduce_act_grad(n)
         g_state = np.empty((n, 24))
