@@ -8,6 +8,7 @@ table for docs/BENCHMARKS.md.
     python benchmarks/sim.py --only peer --genesis-python /tmp/gs/bin/python   # + the Genesis scene
     python benchmarks/sim.py --only cold                                       # cold compile
     python benchmarks/sim.py --only batch                  # several robots in one rollout vs a pool
+    python benchmarks/sim.py --only ab --other ../wt-old --rounds 3   # this checkout vs another, in turn
 
 Task rows: the quadruped primitive robotized for each task, the prescribed controller, the full
 horizon (recipe frames x substeps). "fwd" is a rollout without gradients; "fwd+bwd" records the
@@ -26,6 +27,7 @@ import json
 import os
 import platform
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -228,9 +230,11 @@ def worker_batch(batch: int, grad: bool) -> dict:
 # ------------------------------------------------------------------------------------ driver
 
 
-def spawn(args: list[str], env: dict | None = None, timeout: float = 3600) -> dict:
-    e = dict(os.environ, PYTHONPATH=str(ROOT), **(env or {}))
-    proc = subprocess.run([sys.executable, __file__, *args], capture_output=True, text=True, env=e, timeout=timeout, cwd=ROOT)
+def spawn(args: list[str], env: dict | None = None, timeout: float = 3600, root: Path = ROOT) -> dict:
+    """Run a worker of this script in ``root``'s checkout (its own copy of the script and package)."""
+    e = dict(os.environ, PYTHONPATH=str(root), **(env or {}))
+    proc = subprocess.run([sys.executable, str(root / "benchmarks" / "sim.py"), *args], capture_output=True, text=True,
+                          env=e, timeout=timeout, cwd=root)
     if proc.returncode != 0:
         return {"error": proc.stderr[-1500:], "args": args}
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -294,6 +298,26 @@ def table(path: Path) -> str:
                 pss = r["particle_substeps_per_s"]
             fmt = lambda v: "" if v is None else f"{v:.2f}"  # noqa: E731
             out.append(f"| {name} | {grid} | {r['fwd_s']:.2f} | {fmt(fcpu)} | {pss / 1e6:.2f} | {fmt(fb)} | {fmt(fbcpu)} |")
+    ab = [r for r in rows if r.get("kind") == "ab"]
+    if ab:
+        med = lambda name, part, key: statistics.median(r[part][key] for r in ab if r["checkout"] == name)  # noqa: E731
+        cond = f"Taichi threads {ab[0].get('ti_threads') or 'all'}" + (", other core busy" if ab[0].get("busy_core") else "")
+        out += ["", f"| median of {len(ab) // 2} runs in turn ({cond}) | crawling fwd s | crawling fwd+bwd s | crawling bwd CPU s "
+                "| cube fwd s | cube fwd+bwd s |", "|---|---:|---:|---:|---:|---:|"]
+        cols = (("task", "fwd_s"), ("task", "fwdbwd_s"), ("task", "bwd_cpu_s"), ("cube", "fwd_s"), ("cube", "fwdbwd_s"))
+        for name in ("other", "this"):
+            root = next(r["root"] for r in ab if r["checkout"] == name)
+            out.append(f"| {name} ({Path(root).name}) | " + " | ".join(f"{med(name, *c):.2f}" for c in cols) + " |")
+        from diffusebot_cli.design.stats import paired
+
+        # round by round: each round ran this checkout, then the other
+        this = [r for r in ab if r["checkout"] == "this"]
+        other = [r for r in ab if r["checkout"] == "other"]
+        cells = []
+        for part, key in cols:
+            d = paired([r[part][key] for r in this], [r[part][key] for r in other])
+            cells.append(f"{d['mean_diff']:+.2f} [{d['ci95'][0]:+.2f}, {d['ci95'][1]:+.2f}], p {d['p_t']:.2g}")
+        out.append("| this - other, paired by round [95% CI], p (t) | " + " | ".join(cells) + " |")
     batched = [r for r in rows if r.get("kind") in ("pool", "batch") and "error" not in r]
     if batched:
         out += ["", "| crawling quick robots (3,160 particles, 1,700 substeps) | robots | cells | fwd robot-substeps/s "
@@ -317,8 +341,12 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--worker", nargs="*", help=argparse.SUPPRESS)
     p.add_argument("--json", type=Path, default=None, help="append result lines here")
-    p.add_argument("--only", choices=["tasks", "peer", "horizon", "cold", "batch"], nargs="*",
+    p.add_argument("--only", choices=["tasks", "peer", "horizon", "cold", "batch", "ab"], nargs="*",
                    default=["tasks", "peer", "horizon"])
+    p.add_argument("--other", type=Path, help="ab: another checkout (e.g. a git worktree of an older commit)")
+    p.add_argument("--rounds", type=int, default=3, help="ab: rounds of (this, other) in turn")
+    p.add_argument("--ti-threads", type=int, help="ab: Taichi's CPU threads in the workers (default: all cores)")
+    p.add_argument("--busy-core", action="store_true", help="ab: keep a spinning process on another core")
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--profiles", default="quick,paper")
     p.add_argument("--genesis-python", default="/tmp/gs/bin/python")
@@ -361,6 +389,25 @@ def main() -> None:
     if "horizon" in a.only:
         for frames in (10, 100):
             emit({**spawn(["--worker", "task", "crawling", "quick", str(frames), "1"]), "kind": "horizon"})
+    if "ab" in a.only:
+        # the crawling robot and the peer cube, this checkout and the other one in turn, so a drift
+        # in the machine's speed falls on both; one line per run, the medians from --table
+        if a.other is None:
+            p.error("--only ab needs --other PATH")
+        env = {} if a.ti_threads is None else {"TI_CPU_MAX_NUM_THREADS": str(a.ti_threads)}
+        # this VM runs a process 1.5x faster while its other core is busy than while it idles
+        # (docs/BENCHMARKS.md): --busy-core keeps it busy, as a design loop's second worker does
+        spin = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if a.busy_core else None
+        try:
+            for _ in range(a.rounds):
+                for name, root in (("this", ROOT), ("other", a.other.resolve())):
+                    emit({"kind": "ab", "checkout": name, "root": str(root), "ti_threads": a.ti_threads,
+                          "busy_core": a.busy_core,
+                          "task": spawn(["--worker", "task", "crawling", "quick", "-", "1"], env=env, root=root),
+                          "cube": spawn(["--worker", "cube", "task", "1", "100"], env=env, root=root)})
+        finally:
+            if spin is not None:
+                spin.kill()
     if "batch" in a.only:
         # the process pool's side: two one-robot rollouts at once, a Taichi thread each
         one_thread = {"TI_CPU_MAX_NUM_THREADS": "1"}
