@@ -302,8 +302,8 @@ def table(path: Path) -> str:
     if ab:
         med = lambda name, part, key: statistics.median(r[part][key] for r in ab if r["checkout"] == name)  # noqa: E731
         cond = f"Taichi threads {ab[0].get('ti_threads') or 'all'}" + (", other core busy" if ab[0].get("busy_core") else "")
-        out += ["", f"| median of {len(ab) // 2} runs in turn ({cond}) | crawling fwd s | crawling fwd+bwd s | crawling bwd CPU s "
-                "| cube fwd s | cube fwd+bwd s |", "|---|---:|---:|---:|---:|---:|"]
+        out += ["", f"| median of {len(ab) // 2} runs in turn ({cond}) | crawling fwd s | crawling fwd+bwd s "
+                "| crawling bwd CPU s | cube fwd s | cube fwd+bwd s |", "|---|---:|---:|---:|---:|---:|"]
         cols = (("task", "fwd_s"), ("task", "fwdbwd_s"), ("task", "bwd_cpu_s"), ("cube", "fwd_s"), ("cube", "fwdbwd_s"))
         for name in ("other", "this"):
             root = next(r["root"] for r in ab if r["checkout"] == name)
@@ -327,7 +327,8 @@ def table(path: Path) -> str:
                 runs = r["runs"]
                 fwd = sum(x["substeps"] / x["fwd_s"] for x in runs)
                 fb = sum(x["substeps"] / x["fwdbwd_s"] for x in runs)
-                cpu = sum(x["fwd_cpu_s"] for x in runs) / len(runs), sum(x["fwd_cpu_s"] + x["bwd_cpu_s"] for x in runs) / len(runs)
+                cpu = (sum(x["fwd_cpu_s"] for x in runs) / len(runs),
+                       sum(x["fwd_cpu_s"] + x["bwd_cpu_s"] for x in runs) / len(runs))
                 out.append(f"| process pool, {r['workers']} one-thread workers at once | {len(runs)} | {runs[0]['cells']:,} | "
                            f"{fwd:.0f} | {fb:.0f} | {cpu[0]:.2f} / {cpu[1]:.2f} |")
             else:
