@@ -86,7 +86,7 @@ class Kernels:
         self.lam = ti.field(float, shape=n_cap, needs_grad=True)
         # weight of each actuator group in a particle's muscle (one-hot for a robotized robot)
         self.act_w = ti.Vector.field(MAX_GROUPS, float, shape=n_cap, needs_grad=True)
-        # d loss / d a_p(t) of each particle over a frame's substeps (see ``stress_adjoint``)
+        # d loss / d a_p(t) of each particle over a frame's substeps (see ``stress_particle_adjoint``)
         self.act_dot = ti.field(float, shape=n_cap)
         self.glued = ti.field(ti.i32, shape=n_cap)
         self.fibre = ti.Vector.field(3, float, shape=n_cap)
@@ -236,7 +236,6 @@ class Kernels:
             p
         ] * self.C[s, p]
 
-
     @ti.func
     def p2g_particle(self, s, p):
         dims = self.dims[None]
@@ -253,7 +252,6 @@ class Kernels:
             self.grid_v_in[s, idx] += weight * (mv + dx * (aff @ ti.Vector([i, j, k], float)))
             self.grid_m[s, idx] += weight * self.mass[p]
             self.grid_contact[s, idx] += weight * self.mass[p] * touch
-
 
     @ti.func
     def grid_node(self, s, I):
@@ -308,7 +306,6 @@ class Kernels:
             out = v
         self.grid_v_out[s, I] = out
 
-
     @ti.func
     def g2p_particle(self, s, p):
         dims = self.dims[None]
@@ -333,7 +330,6 @@ class Kernels:
         self.C[s + 1, p] = new_C
         self.x[s + 1, p] = self.x[s, p] + dt * new_v
         self.F[s + 1, p] = (ti.Matrix.identity(float, 3) + dt * new_C) @ self.F[s, p]
-
 
     @ti.kernel
     def substep(self, s: ti.i32, n: ti.i32, ncell: ti.i32):
@@ -486,7 +482,8 @@ class Kernels:
         """Substep s's scatter and stress adjoints, then (s > 0) substep s - 1's gather adjoint,
         which needs only this particle's gradients at slot s: one pass over the particles, and
         one launch, between two ``grid_op.grad``. Serial, as the gather adjoint scatters into the
-        grid gradients (in parallel the first two were no faster on this project's 2-core VM)."""
+        grid gradients (a parallel pass for the first two and a serial one for the third were no
+        faster on this project's 2-core VM)."""
         ti.loop_config(serialize=True)
         for p in range(n):
             self.p2g_particle_adjoint(s, p)
