@@ -23,6 +23,15 @@ profiles:
     # the shipped prior: stops at whichever of the two budgets runs out first
     max_steps: 20000
     max_minutes: 68
+  v2:
+    # fine-tuning the shipped weights (issue 16's prior v2 on this CPU): the same corpus and model,
+    # a fresh optimiser, a cosine from 5e-4 over the wall-clock budget
+    init: shipped
+    lr: 5.0e-4
+    warmup_steps: 100
+    max_steps: 100000
+    max_minutes: 100
+    threads: 2
   quick:
     # a smoke run in about a minute (tests, CI)
     corpus: {per_family: 10, points: 256}

@@ -56,6 +56,7 @@ class TrainConfig:
     device: str = "auto"  # auto (CUDA when there is a GPU), cpu, cuda or cuda:N
     threads: int = 1
     seed: int = 0
+    init: str = ""  # weights file the model and its EMA start from (fine-tuning); "shipped": the package's prior
     log_every: int = 25
     checkpoint_every: int = 250
     sheet_every: int = 1000

@@ -5,6 +5,7 @@ and schedule are :mod:`diffusebot_cli.prior.train`'s."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import asdict
@@ -20,7 +21,7 @@ from diffusebot_cli.prior.schedule import Schedule
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.train import EMA, TrainConfig, denoising_loss, load_train_config, lr_at, model_config
 from diffusebot_cli.prior.transformer import PointDiffusionTransformer
-from diffusebot_cli.prior.weights import save_weights
+from diffusebot_cli.prior.weights import load_prior, save_weights, weights_file
 from diffusebot_cli.runs.sheet import save_sheet
 from diffusebot_cli.shapes import FAMILIES, load_or_build
 
@@ -65,6 +66,8 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     schedule = Schedule.cosine()
     gen = torch.Generator().manual_seed(cfg.seed)
     step, elapsed = 0, 0.0
+    init_sha = hashlib.sha256(weights_file(None if cfg.init == "shipped" else cfg.init).read_bytes()).hexdigest() \
+        if cfg.init else ""
     ckpt_path = out_dir / "checkpoint.pt"
     if resume:
         if not ckpt_path.exists():
@@ -76,6 +79,15 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         gen.set_state(ck["gen"])
         step, elapsed = ck["step"], ck["elapsed"]
         log(f"resumed at step {step} ({elapsed / 60:.1f} min trained)")
+    elif cfg.init:
+        start, meta = load_prior(None if cfg.init == "shipped" else cfg.init)
+        if start.config.to_dict() | {"n_ctx": 0} != mcfg.to_dict() | {"n_ctx": 0}:
+            raise DiffusebotError(f"{meta['source']}: its model ({start.config.width} wide, {start.config.layers} "
+                                  f"layers, {start.config.heads} heads, condition {start.config.cond_dim}-d) is not "
+                                  f"the recipe's ({mcfg.width}, {mcfg.layers}, {mcfg.heads}, {mcfg.cond_dim}-d)")
+        model.load_state_dict(start.state_dict())
+        ema.model.load_state_dict(start.state_dict())
+        log(f"fine-tuning from {meta['source']} (its step {meta.get('step', '?')})")
     log(f"model: {sum(p.numel() for p in model.parameters()) / 1e6:.2f}M parameters on {device}, {mcfg}")
 
     def save(final: bool = False) -> Path:
@@ -86,7 +98,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         meta = {"name": "diffusebot-prior", "model": mcfg.to_dict(), "encoder": "all-MiniLM-L6-v2",
                 "sample_points": cfg.sample_points, "step": step,
                 "train_minutes": round(elapsed / 60, 1), "final": final, "device": str(device),
-                "train": asdict(cfg)}
+                "init_sha256": init_sha, "train": asdict(cfg)}
         return save_weights(out_dir / "ema.safetensors", ema.model.state_dict(), meta)
 
     n = len(points_all)

@@ -5,7 +5,7 @@ import json
 import pytest
 import torch
 
-from diffusebot_cli.errors import RecipeError
+from diffusebot_cli.errors import DiffusebotError, RecipeError
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.train import EMA, load_train_config
 from diffusebot_cli.prior.weights import load_prior
@@ -65,3 +65,18 @@ def test_ema_moves_toward_the_weights():
     before = ema.model.weight.clone()
     ema.update(lin, step=100)  # decay min(0.5, 101/110) = 0.5: halfway
     torch.testing.assert_close(ema.model.weight, 0.5 * before + 0.5 * lin.weight)
+
+
+def test_init_starts_the_model_and_its_ema_from_a_weights_file(tmp_path):
+    cfg = load_train_config(RECIPE, "quick", ["max_steps=5", "corpus.per_family=2"])
+    first = train_prior(cfg, tmp_path / "first", log=lambda m: None)
+    cfg = load_train_config(RECIPE, "quick", ["max_steps=0", "corpus.per_family=2", "seed=1", f"init={first}"])
+    second = train_prior(cfg, tmp_path / "second", log=lambda m: None)
+    a, b = load_prior(first)[0].state_dict(), load_prior(second)
+    trained = torch.load(tmp_path / "second" / "checkpoint.pt", weights_only=False)["model"]
+    for name, value in a.items():
+        assert torch.equal(value, b[0].state_dict()[name]) and torch.equal(value, trained[name]), name
+    assert len(b[1]["init_sha256"]) == 64
+    wide = load_train_config(RECIPE, "quick", ["max_steps=0", "corpus.per_family=2", "model.width=64", f"init={first}"])
+    with pytest.raises(DiffusebotError, match="is not the recipe's"):
+        train_prior(wide, tmp_path / "wide", log=lambda m: None)
