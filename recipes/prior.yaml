@@ -27,6 +27,7 @@ profiles:
     # fine-tuning the shipped weights (issue 16's prior v2 on this CPU): the same corpus and model,
     # a fresh optimiser, a cosine from 5e-4 over the wall-clock budget
     init: shipped
+    seed: 1  # a batch stream apart from the first training run's
     lr: 5.0e-4
     warmup_steps: 100
     max_steps: 100000
