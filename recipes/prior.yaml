@@ -24,15 +24,16 @@ profiles:
     max_steps: 20000
     max_minutes: 68
   v2:
-    # fine-tuning the shipped weights (issue 16's prior v2 on this CPU): the same corpus and model,
-    # a fresh optimiser, a cosine from 5e-4 over the wall-clock budget
+    # fine-tuning the shipped weights (issue 16's prior v2 on this CPU): the same model on the corpus
+    # with the five robot-like families added, a fresh optimiser, a cosine from 5e-4 over the
+    # wall-clock budget; one thread (two threads stall whenever another job takes a core)
     init: shipped
     seed: 1  # a batch stream apart from the first training run's
     lr: 5.0e-4
     warmup_steps: 100
     max_steps: 100000
-    max_minutes: 100
-    threads: 2
+    max_minutes: 105
+    threads: 1
   quick:
     # a smoke run in about a minute (tests, CI)
     corpus: {per_family: 10, points: 256}

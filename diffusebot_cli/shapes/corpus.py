@@ -89,7 +89,10 @@ def load_or_build(path: Path, n_per_family: int, n_points: int, split: str, seed
                   progress=None) -> dict[str, np.ndarray]:
     """``build_corpus`` cached as an ``.npz`` keyed by its arguments."""
     path = Path(path)
-    key = f"{n_per_family}-{n_points}-{split}-{seed}-{len(FAMILIES)}-{EXTENT}"
+    # keyed by the code that draws the shapes too: a family edited in place must not reuse old points
+    code = hashlib.sha256(b"".join((Path(__file__).parent / f).read_bytes()
+                                   for f in ("families.py", "primitives.py", "corpus.py"))).hexdigest()[:16]
+    key = f"{n_per_family}-{n_points}-{split}-{seed}-{len(FAMILIES)}-{EXTENT}-{code}"
     if path.exists():
         with np.load(path, allow_pickle=False) as z:
             if str(z["key"]) == key:

@@ -439,12 +439,163 @@ def pillar(rng: Rng):
         "a column"])
 
 
+_COUNT = {1: "one", 2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight", 10: "ten",
+          12: "twelve", 14: "fourteen", 16: "sixteen"}
+
+
+def _leg(hip, foot, radius: float, knee: float, side: float) -> list[Primitive]:
+    """One leg from ``hip`` to ``foot``, its knee bent outward (along ``side`` z) by ``knee``."""
+    hip, foot = np.asarray(hip, float), np.asarray(foot, float)
+    mid = 0.5 * (hip + foot) + np.array([0.0, 0.1 * knee, side * 0.5 * knee])
+    return [Capsule(hip, mid, radius), Capsule(mid, foot, radius * 0.85)]
+
+
+def segmented(rng: Rng):
+    """A caterpillar or centipede: a chain of touching segments along x, with or without a pair of
+    short legs under each segment."""
+    n = int(rng.integers(3, 9))
+    r = rng.uniform(0.08, 0.16)
+    squash = rng.uniform(0.6, 1.0)
+    legged = rng.random() < 0.6
+    ll = rng.uniform(0.05, 0.2) if legged else 0.0
+    y = ll + r * squash
+    prims: list[Primitive] = []
+    for i in range(n):
+        x = i * 1.6 * r
+        prims.append(Ellipsoid([x, y, 0], [r, r * squash, r * rng.uniform(0.9, 1.2)]))
+        if legged:
+            for side in (-1.0, 1.0):
+                prims += _leg([x, y, side * 0.5 * r], [x, 0.0, side * (0.9 * r + 0.5 * ll)], r * 0.25, 0.3 * ll, side)
+    prims.append(Ellipsoid([(n - 0.4) * 1.6 * r, y + 0.3 * r, 0], [r * 1.1, r * squash * 1.1, r * 1.1]))
+    if legged:
+        cap = _pick(rng, [f"a centipede with {_COUNT.get(2 * n, 'many')} legs" if n >= 6 else
+                          f"a segmented crawler with {_COUNT.get(2 * n, 'many')} legs",
+                          f"a segmented body with {_COUNT[n]} segments on short legs",
+                          _phrase("a", _size_word(ll, 0.05, 0.2, "low", "raised"), "many-legged segmented crawler")])
+    else:
+        cap = _pick(rng, [f"a caterpillar with {_COUNT[n]} segments", "a segmented worm",
+                          _phrase("a", "flat" if squash < 0.75 else "round", "segmented body without legs")])
+    return prims, cap
+
+
+def lopsided(rng: Rng):
+    """A body on an odd number of legs, or a sloping body on legs longer at one end than the other."""
+    L, H, W = rng.uniform(0.6, 1.2), rng.uniform(0.15, 0.35), rng.uniform(0.3, 0.55)
+    lr = rng.uniform(0.03, 0.08)
+    kind = _pick(rng, ["three", "five", "raked"])
+    front = rng.uniform(0.2, 0.6)
+    back = front if kind != "raked" else front * rng.choice([rng.uniform(0.3, 0.6), rng.uniform(1.6, 2.5)])
+    back = float(np.clip(back, front - 0.4 * L, front + 0.4 * L))  # a slope of at most 0.5 (27 degrees)
+    pairs = 3 if kind == "five" else 2
+    xs = np.linspace(0.4, -0.4, pairs) * L
+    lens = np.linspace(front, back, pairs)
+    slope = (front - back) / (0.8 * L)  # the body's axis tilts so that every foot stands on y = 0
+    legs = [(x, side, ln) for x, ln in zip(xs, lens) for side in (-1.0, 1.0)]
+    if kind != "raked":  # drop one leg: the body stands on an odd number
+        legs.pop(int(rng.integers(len(legs))))
+    centre_y = float(np.mean(lens)) + 0.3 * H
+    prims: list[Primitive] = [Ellipsoid([0, centre_y, 0], [L / 2, H / 2, W / 2], rot_z(np.arctan(slope)))]
+    for x, side, ln in legs:
+        hip_y = centre_y + slope * x
+        prims += _leg([x, hip_y, side * 0.35 * W], [x, 0.0, side * (0.4 * W + 0.2 * ln)], lr, 0.1, side)
+    legs_word = _leg_words(rng, float(np.mean(lens)), lr)
+    if kind == "raked":
+        longer, shorter = ("front", "back") if front > back else ("back", "front")
+        cap = _pick(rng, [f"a body on long {longer} legs and short {shorter} legs",
+                          f"a four-legged creature with longer {longer} legs", "a sloping body on four uneven legs"])
+    else:
+        word = _COUNT[len(legs)]
+        cap = _pick(rng, [f"a {word}-legged creature", _phrase("a lopsided body on", word, legs_word, "legs"),
+                          f"an asymmetric animal with {word} legs"])
+    return prims, cap
+
+
+def lizard(rng: Rng):
+    """A long low body on four short splayed legs with a long tail (a crawler's layout)."""
+    L, H, W = rng.uniform(0.5, 0.9), rng.uniform(0.08, 0.18), rng.uniform(0.15, 0.3)
+    ll, lr = rng.uniform(0.06, 0.2), rng.uniform(0.025, 0.05)
+    y = ll * 0.6 + H / 2
+    prims: list[Primitive] = [Ellipsoid([0, y, 0], [L / 2, H / 2, W / 2])]
+    for x in (0.3 * L, -0.3 * L):
+        for side in (-1.0, 1.0):
+            prims += _leg([x, y, side * 0.4 * W], [x + 0.05 * L, 0.0, side * (0.5 * W + ll)], lr, 0.5 * ll, side)
+    tl = rng.uniform(0.4, 1.0) * L
+    curve = rng.uniform(-0.25, 0.25)
+    tail = np.array([[-L / 2 + 0.05, y, 0], [-L / 2 - tl / 2, y * 0.6, curve * tl / 2], [-L / 2 - tl, y * 0.3, curve * tl]])
+    prims += [Capsule(tail[0], tail[1], H * 0.35), Capsule(tail[1], tail[2], H * 0.2)]
+    prims.append(Ellipsoid([L / 2 + 0.08, y, 0], [0.12, H * 0.4, W * 0.35]))
+    return prims, _pick(rng, ["a lizard", _phrase("a lizard with a", _size_word(tl / L, 0.4, 1.0, "short", "long"),
+                                                  "tail"),
+                              "a crocodile", "a low body on four short legs with a tail"])
+
+
+def pincer_arms(rng: Rng):
+    """A body with one or two arms reaching forward (+x), each ending in a two-pronged gripper."""
+    L, H, W = rng.uniform(0.4, 0.8), rng.uniform(0.15, 0.35), rng.uniform(0.3, 0.6)
+    legged = rng.random() < 0.5
+    ll = rng.uniform(0.1, 0.3) if legged else 0.0
+    y = ll + H / 2
+    prims: list[Primitive] = [Hull.box([0, y, 0], [L / 2, H / 2, W / 2])] if rng.random() < 0.5 else \
+        [Ellipsoid([0, y, 0], [L / 2, H / 2, W / 2])]
+    if legged:
+        for x in (0.3 * L, -0.3 * L):
+            for side in (-1.0, 1.0):
+                prims += _leg([x, y, side * 0.35 * W], [x, 0.0, side * (0.45 * W + 0.3 * ll)], 0.035, 0.2 * ll, side)
+    arms = int(rng.integers(1, 3))
+    reach, ar = rng.uniform(0.25, 0.6), rng.uniform(0.03, 0.06)
+    lift = rng.uniform(-0.1, 0.3)
+    prong = rng.uniform(0.1, 0.25)
+    for z in ([0.0] if arms == 1 else [-0.3 * W, 0.3 * W]):
+        base = np.array([L / 2 - 0.05, y, z])
+        tip = base + np.array([reach, lift * reach, 0.4 * z])
+        prims.append(Capsule(base, tip, ar))
+        for dz in (-1.0, 1.0):
+            prims.append(Capsule(tip, tip + np.array([prong, -0.3 * prong, dz * 0.4 * prong]), ar * 0.7))
+    if arms == 1:
+        cap = _pick(rng, ["a robot with a gripper arm", "a body with one arm ending in a pincer",
+                          _phrase("a", "legged" if legged else "", "body with a", _size_word(reach, 0.25, 0.6, "short",
+                                                                                             "long"), "gripper arm")])
+    else:
+        cap = _pick(rng, ["a crab with two pincers" if legged else "a robot with two gripper arms",
+                          "a body with two arms reaching forward",
+                          _phrase("a", "legged" if legged else "", "body with two", _size_word(reach, 0.25, 0.6, "short",
+                                                                                             "long"), "pincer arms")])
+    return prims, cap
+
+
+def finned(rng: Rng):
+    """A flat body with a fin or flipper on each side and sometimes a tail fin (a ray, a seal)."""
+    L, H, W = rng.uniform(0.5, 1.0), rng.uniform(0.08, 0.2), rng.uniform(0.2, 0.4)
+    y = H / 2
+    prims: list[Primitive] = [Ellipsoid([0, y, 0], [L / 2, H / 2, W / 2])]
+    span, chord = rng.uniform(0.2, 0.6), rng.uniform(0.15, 0.4) * L
+    sweep = rng.uniform(0.0, 0.3)
+    x = rng.uniform(-0.1, 0.2) * L
+    for side in (-1.0, 1.0):
+        root = np.array([x, y, side * 0.4 * W])
+        tip = np.array([x - sweep, 0.02, side * (0.4 * W + span)])
+        prims.append(Hull(np.array([root + [chord / 2, 0.02, 0], root + [chord / 2, -0.02, 0],
+                                    root + [-chord / 2, 0.02, 0], root + [-chord / 2, -0.02, 0],
+                                    tip + [0.03, 0.01, 0], tip + [-0.03, -0.01, 0]])))
+    tail_fin = rng.random() < 0.6
+    if tail_fin:
+        t = rng.uniform(0.1, 0.25)
+        x0 = -L / 2 + 0.03
+        prims.append(Hull(np.array([[x0, y + 0.02, 0], [x0, y - 0.02, 0], [x0 - t, y + 0.01, t],
+                                    [x0 - t, y - 0.01, t], [x0 - t, y + 0.01, -t], [x0 - t, y - 0.01, -t]])))
+    fins = _size_word(span, 0.2, 0.6, "small", "wide")
+    return prims, _pick(rng, [_phrase("a flat body with two", fins, "side fins") + (" and a tail fin" if tail_fin else ""),
+                              "a manta ray" if span > 0.4 else "a seal with flippers",
+                              _phrase("a", fins, "finned swimmer"), "a flat creature with flippers"])
+
+
 FAMILIES: dict[str, Family] = {
     "quadruped": quadruped, "hexapod": hexapod, "spider": spider, "biped": biped, "horned": horned,
     "camel": camel, "winged": winged, "snake": snake, "turtle": turtle, "fish": fish,
     "ball": ball, "star": star, "torus": torus, "arch": arch, "wedge": wedge, "plate": plate,
     "table": table, "tripod": tripod, "comb": comb, "claw": claw, "fingers": fingers,
     "spring": spring, "cup": cup, "bridge": bridge, "box": box, "pyramid": pyramid, "pillar": pillar,
+    "segmented": segmented, "lopsided": lopsided, "lizard": lizard, "pincer_arms": pincer_arms, "finned": finned,
 }
 
 # A prompt per family naming it, for the prompt-fidelity evaluation and sample sheets.
@@ -456,4 +607,6 @@ FAMILY_PROMPTS: dict[str, str] = {
     "plate": "a flat plate", "table": "a table", "tripod": "a tripod", "comb": "a comb",
     "claw": "a gripping claw", "fingers": "a hand with fingers", "spring": "a spring", "cup": "a cup",
     "bridge": "a bridge", "box": "a box", "pyramid": "a pyramid", "pillar": "a cylinder",
+    "segmented": "a caterpillar", "lopsided": "a three-legged creature", "lizard": "a lizard",
+    "pincer_arms": "a robot with a gripper arm", "finned": "a flat body with two side fins",
 }

@@ -56,3 +56,18 @@ def test_union_surface_drops_buried_points():
     assert not (a.inside(pts, 1e-3) | b.inside(pts, 1e-3)).any()
     # uniform by area: the two visible caps are equal, so the split is about half-half
     assert abs(np.mean(pts[:, 0] > 0.25) - 0.5) < 0.05
+
+
+def test_lopsided_bodies_stand_on_the_legs_their_captions_count():
+    # feet are the separate clusters of the lowest points; a leg that stops short of the ground
+    # (the sloping body's short legs, say) leaves fewer clusters than the caption's count
+    from scipy.cluster.hierarchy import fcluster, linkage
+
+    words = {"three": 3, "five": 5}
+    agree = 0
+    for i in range(30):
+        shape = make_shape("lopsided", i, 2048)
+        low = shape.points[shape.points[:, 1] < shape.points[:, 1].min() + 0.08]
+        feet = len(set(fcluster(linkage(low[:, [0, 2]], "single"), 0.12, "distance")))
+        agree += feet == next((n for w, n in words.items() if w in shape.caption), 4)
+    assert agree >= 26
