@@ -1,7 +1,7 @@
 """How strongly does the prior's denoiser use its condition? Eq. 5's loss of a prompt's own samples
 under the prompt's embedding against the null condition.
 
-Usage: python benchmarks/condition_lever.py [--prompts "a snake;a flat disk"] [--n 12] [-o lever.json]
+Usage: python benchmarks/condition_lever.py [--prompts "a snake;a flat disk"] [--n 12] [--weights W] [-o lever.json]
 For each prompt: n samples from its embedding (guidance and steps of the crawling recipe's quick
 profile, seed 0), then their denoising loss at fixed t and noise under the prompt's c and under
 the null condition. A prior that uses c strongly explains its own samples much better given c.
@@ -26,11 +26,12 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--prompts", default="a snake;a quadruped with four long thin legs;a flat disk")
     parser.add_argument("--n", type=int, default=12)
+    parser.add_argument("--weights", default="", help="prior weights file; empty: the recipe's (the shipped prior)")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     torch.set_num_threads(1)
     recipe = load_recipe("crawling", "quick")
-    model, _ = load_prior(recipe.prior.weights or None)
+    model, _ = load_prior(args.weights or recipe.prior.weights or None)
     schedule = Schedule.cosine()
     null = torch.zeros(model.config.cond_dim)
     result = {}

@@ -261,15 +261,24 @@ def train_prior_command(
         str | None, typer.Option("--device", help="auto (CUDA when there is a GPU), cpu, cuda or cuda:N; default: the "
                                  "recipe's device")
     ] = None,
+    pack: Annotated[
+        Path | None, typer.Option("--pack", help="write the recipe's corpus and caption vectors to this .npz and stop "
+                                  "(train elsewhere with --set corpus.file=FILE)")
+    ] = None,
+    pack_points: Annotated[int, typer.Option("--pack-points", help="points per shape in the --pack file")] = 512,
 ) -> None:
     """Train the point-cloud prior on the procedural shape corpus (checkpoints, EMA, sample sheets)."""
     from diffusebot_cli.prior.train import load_train_config
     from diffusebot_cli.prior.weights import ship as ship_weights
-    from diffusebot_cli.runs.train_prior import train_prior
+    from diffusebot_cli.runs.train_prior import pack_corpus, train_prior
 
     cfg = load_train_config(recipe, profile, sets or ())
     if device is not None:
         cfg.device = device
+    if pack is not None:
+        check_output(pack, "--pack", suffixes=[".npz"])
+        console.status(f"wrote {pack_corpus(cfg, pack, pack_points, log=console.status)}")
+        return
     check_output(output, "-o", folder=True)
     with console.progress("training prior", total=cfg.max_steps) as bar:
         done = [0]

@@ -34,6 +34,21 @@ profiles:
     max_steps: 100000
     max_minutes: 105
     threads: 1
+  gpu:
+    # one CUDA GPU, from a packed corpus (the GPU machine has neither the shape code's trimesh nor
+    # the text encoder): `diffusebot train-prior --profile v2 --pack corpus.npz` here, then there
+    # `python -m diffusebot_cli train-prior --profile gpu --set corpus.file=corpus.npz -o OUT`.
+    # The same model (sampling stays within the CPU budgets), 8x the batch, no sample sheets.
+    init: shipped
+    seed: 2
+    batch_size: 256
+    lr: 1.0e-3
+    warmup_steps: 200
+    max_steps: 200000
+    max_minutes: 7
+    device: cuda
+    sheet_every: 0
+    checkpoint_every: 1000
   quick:
     # a smoke run in about a minute (tests, CI)
     corpus: {per_family: 10, points: 256}

@@ -25,6 +25,7 @@ class CorpusConfig:
     per_family: int = 400
     points: int = 1024  # stored per shape; each step draws ``TrainConfig.points`` of them
     seed: int = 0
+    file: str = ""  # a packed corpus (``train-prior --pack``): points and caption vectors, nothing to build
 
 
 @dataclass
@@ -83,7 +84,7 @@ def load_train_config(path: Path, profile: str = "full", overrides: list[str] | 
     model = _build(ModelConfig, tree.pop("model", {}) or {}, "model")
     cfg = _build(TrainConfig, tree, "")
     cfg.corpus, cfg.model = corpus, model
-    if cfg.points > cfg.corpus.points:
+    if cfg.points > cfg.corpus.points and not cfg.corpus.file:
         raise RecipeError(f"{path}: points ({cfg.points}) exceeds corpus.points ({cfg.corpus.points})")
     return cfg
 

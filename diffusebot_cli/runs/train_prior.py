@@ -25,6 +25,61 @@ from diffusebot_cli.prior.weights import load_prior, save_weights, weights_file
 from diffusebot_cli.runs.sheet import save_sheet
 from diffusebot_cli.shapes import FAMILIES, load_or_build
 
+PACK_FORMAT = "diffusebot-corpus-pack-1"
+
+
+def corpus_and_conditions(cfg: TrainConfig, corpus_path: Path, embeddings_path: Path, log=print):
+    """The training corpus's points (S, P, 3) float32 and each shape's caption vector (S, D), both
+    cached: the corpus by its arguments and code, the caption vectors by the captions."""
+    data = load_or_build(corpus_path, cfg.corpus.per_family, cfg.corpus.points, "train", cfg.corpus.seed)
+    captions = [str(c) for c in data["captions"]]
+    uniq = sorted(set(captions))
+    log(f"corpus: {len(captions)} shapes, {len(FAMILIES)} families, {len(uniq)} distinct captions")
+    if embeddings_path.exists() and list(np.load(embeddings_path)["captions"]) == uniq:
+        uniq_emb = np.load(embeddings_path)["embeddings"]
+    else:
+        uniq_emb = embed_prompts(uniq)
+        np.savez(embeddings_path, captions=np.asarray(uniq), embeddings=uniq_emb)
+    lookup = {c: i for i, c in enumerate(uniq)}
+    return data["points"], uniq_emb[[lookup[c] for c in captions]].astype(np.float32)
+
+
+def pack_corpus(cfg: TrainConfig, path: Path, points: int = 512, log=print) -> Path:
+    """One compact file a machine without the shape code's or the text encoder's dependencies
+    trains from (a GPU machine): ``points`` per shape in float16 (a 1e-3 rounding of a frame of
+    side 2), and each distinct caption's vector."""
+    import tempfile
+
+    if points > cfg.corpus.points:
+        raise DiffusebotError(f"--pack-points ({points}) exceeds corpus.points ({cfg.corpus.points})")
+    if points < cfg.points:
+        raise DiffusebotError(f"--pack-points ({points}) is below the recipe's points per step ({cfg.points})")
+    with tempfile.TemporaryDirectory() as tmp:
+        pts, cond = corpus_and_conditions(cfg, Path(tmp) / "corpus.npz", Path(tmp) / "emb.npz", log)
+    rng = np.random.default_rng(cfg.corpus.seed)
+    keep = np.stack([rng.permutation(pts.shape[1])[:points] for _ in range(len(pts))])
+    pts = np.take_along_axis(pts, keep[..., None], 1).astype(np.float16)
+    uniq, inverse = np.unique(cond, axis=0, return_inverse=True)
+    path = Path(path)
+    tmp_path = path.with_name(path.name + ".tmp.npz")
+    np.savez_compressed(tmp_path, format=np.asarray(PACK_FORMAT), points=pts, condition_index=inverse.astype(np.int32),
+                        conditions=uniq.astype(np.float32), corpus=np.asarray(str(asdict(cfg.corpus))))
+    tmp_path.replace(path)
+    return path
+
+
+def load_packed(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(points (S, P, 3) float16, caption vectors (S, D) float32) of a ``pack_corpus`` file."""
+    if not path.is_file():
+        raise DiffusebotError(f"{path}: no such packed corpus")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            if str(z["format"]) != PACK_FORMAT:
+                raise KeyError
+            return z["points"], z["conditions"][z["condition_index"]]
+    except (KeyError, ValueError, OSError):
+        raise DiffusebotError(f"{path}: not a packed corpus (train-prior --pack writes one)") from None
+
 
 def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force: bool = False, progress=None,
                 log=print) -> Path:
@@ -42,21 +97,11 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     torch.set_num_threads(cfg.threads)
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sheets").mkdir(exist_ok=True)
-    data = load_or_build(out_dir / "corpus_train.npz", cfg.corpus.per_family, cfg.corpus.points, "train",
-                         cfg.corpus.seed)
-    captions = [str(c) for c in data["captions"]]
-    uniq = sorted(set(captions))
-    log(f"corpus: {len(captions)} shapes, {len(FAMILIES)} families, {len(uniq)} distinct captions")
-    emb_path = out_dir / "caption_embeddings.npz"
-    if emb_path.exists() and list(np.load(emb_path)["captions"]) == uniq:
-        uniq_emb = np.load(emb_path)["embeddings"]
-    else:
-        uniq_emb = embed_prompts(uniq)
-        np.savez(emb_path, captions=np.asarray(uniq), embeddings=uniq_emb)
-    lookup = {c: i for i, c in enumerate(uniq)}
-    cond_all = torch.from_numpy(uniq_emb[[lookup[c] for c in captions]]).to(device)
-    sheet_cond = torch.from_numpy(embed_prompts(cfg.sheet_prompts))
-    points_all = torch.from_numpy(data["points"]).to(device)
+    points, cond = (load_packed(Path(cfg.corpus.file)) if cfg.corpus.file else
+                    corpus_and_conditions(cfg, out_dir / "corpus_train.npz", out_dir / "caption_embeddings.npz", log))
+    if cfg.points > points.shape[1]:
+        raise DiffusebotError(f"points ({cfg.points}) exceeds the {points.shape[1]} points per shape of the corpus")
+    cond_all, points_all = torch.from_numpy(cond).to(device), torch.from_numpy(points).float().to(device)
 
     torch.manual_seed(cfg.seed)
     mcfg = model_config(cfg, cond_all.shape[1])
@@ -144,6 +189,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
             elapsed = time.time() - t_start
             save()
         if cfg.sheet_every and step % cfg.sheet_every == 0:
+            sheet_cond = torch.from_numpy(embed_prompts(cfg.sheet_prompts))
             g2 = torch.Generator().manual_seed(0)
             pts = sample(ema.model, sheet_cond, steps=128, method="ddpm", guidance=3.0, generator=g2, n_points=cfg.points).x0
             save_sheet(out_dir / "sheets" / f"step{step:06d}.png", pts.cpu().numpy(), cfg.sheet_prompts)

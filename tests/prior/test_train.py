@@ -2,6 +2,7 @@
 
 import json
 
+import numpy as np
 import pytest
 import torch
 
@@ -80,3 +81,39 @@ def test_init_starts_the_model_and_its_ema_from_a_weights_file(tmp_path):
     wide = load_train_config(RECIPE, "quick", ["max_steps=0", "corpus.per_family=2", "model.width=64", f"init={first}"])
     with pytest.raises(DiffusebotError, match="is not the recipe's"):
         train_prior(wide, tmp_path / "wide", log=lambda m: None)
+
+
+def test_a_packed_corpus_trains_without_the_shape_code_or_the_text_encoder(tmp_path, monkeypatch, run_cli):
+    from diffusebot_cli.runs import train_prior as module
+
+    packed = tmp_path / "corpus.npz"
+    proc = run_cli("train-prior", "--recipe", RECIPE, "--profile", "quick", "--set", "corpus.per_family=2",
+                   "--pack", packed, "--pack-points", "192")
+    assert proc.returncode == 0, proc.stderr
+    with np.load(packed) as z:
+        assert z["points"].shape[1:] == (192, 3) and z["points"].dtype == np.float16
+    built = load_train_config(RECIPE, "quick", ["max_steps=6", "corpus.per_family=2", "sheet_every=0"])
+    points, cond = module.corpus_and_conditions(built, tmp_path / "c.npz", tmp_path / "e.npz", log=lambda m: None)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a packed corpus needs neither the shapes nor the encoder")
+
+    monkeypatch.setattr(module, "load_or_build", refuse)
+    monkeypatch.setattr(module, "embed_prompts", refuse)
+    packed_points, packed_cond = module.load_packed(packed)
+    np.testing.assert_array_equal(packed_cond, cond)
+    nearest = np.linalg.norm(packed_points.astype(np.float32)[:, :4, None] - points[:, None], axis=-1).min(2)
+    assert nearest.max() < 2e-3  # each packed point is one of its shape's points, in float16
+    cfg = load_train_config(RECIPE, "quick", ["max_steps=6", "sheet_every=0", "log_every=3", f"corpus.file={packed}"])
+    train_prior(cfg, tmp_path / "run", log=lambda m: None)
+    assert len((tmp_path / "run" / "train.log.jsonl").read_text().splitlines()) == 2
+
+
+def test_pack_refuses_bad_files_and_point_counts(tmp_path, run_cli):
+    proc = run_cli("train-prior", "--recipe", RECIPE, "--profile", "quick", "--pack", tmp_path / "c.npz",
+                   "--pack-points", "100000")
+    assert proc.returncode == 2 and "exceeds corpus.points" in proc.stderr
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    cfg = load_train_config(RECIPE, "quick", [f"corpus.file={tmp_path / 'junk.npz'}"])
+    with pytest.raises(DiffusebotError, match="not a packed corpus"):
+        train_prior(cfg, tmp_path / "run", log=lambda m: None)
