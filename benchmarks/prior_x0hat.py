@@ -2,6 +2,7 @@
 t = 400, 200, 100 to the sample the run ends with.
 
 Usage: python benchmarks/prior_x0hat.py [--weights W ...] [--seeds 0,1] [-o x0hat.json]
+       python benchmarks/prior_x0hat.py --compare FIRST.json SECOND.json   (second - first, paired)
 
 Each family's prompt (27) is sampled with the design loops' sampler (the crawling recipe's quick
 profile: DDPM 128 respaced steps, guidance 3, bf16, 512 points) on each seed; the sampler's hook
@@ -48,13 +49,31 @@ def x0hat_distances(model, prompts: list[str], seed: int, recipe) -> dict[int, n
             for t in TIMES}
 
 
+def report_pairs(first: dict, second: dict) -> dict:
+    """second - first per t (the same prompts and seeds), printed and returned."""
+    out = {}
+    for t in TIMES:
+        p = out[str(t)] = paired(second["chamfer"][str(t)], first["chamfer"][str(t)])
+        ratio = second["mean"][str(t)] / first["mean"][str(t)]
+        print(f"t={t}: second - first {p['mean_diff']:+.4f} [{p['ci95'][0]:+.4f}, {p['ci95'][1]:+.4f}], "
+              f"p {p['p_t']:.2g} (Wilcoxon {p['p_wilcoxon']:.2g}), n {p['n']}; ratio of means {ratio:.2f}", flush=True)
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--weights", nargs="+", default=[""], help="weight files ('' the shipped prior); two pair")
     ap.add_argument("--seeds", default="0,1")
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--compare", nargs=2, type=Path, metavar=("FIRST", "SECOND"), help="pair two runs' files")
     ap.add_argument("-o", "--output", type=Path)
     args = ap.parse_args()
+    if args.compare:
+        first, second = (json.loads(p.read_text()) for p in args.compare)
+        if (first["prompts"], first["seeds"]) != (second["prompts"], second["seeds"]):
+            raise SystemExit("the two files sampled different prompts or seeds: they do not pair")
+        report_pairs(first["runs"][0], second["runs"][0])
+        return
     torch.set_num_threads(args.threads)
     recipe = load_recipe("crawling", "quick")
     prompts = list(FAMILY_PROMPTS.values())
@@ -71,12 +90,7 @@ def main() -> None:
         print(f"{run['weights']} (step {run['step']}): " + ", ".join(
             f"t={t} {per_t[t].mean():.4f} ± {per_t[t].std(ddof=1):.4f}" for t in TIMES), flush=True)
     if len(result["runs"]) == 2:
-        a, b = result["runs"]
-        result["paired"] = {str(t): paired(b["chamfer"][str(t)], a["chamfer"][str(t)]) for t in TIMES}
-        for t in TIMES:
-            p = result["paired"][str(t)]
-            print(f"t={t}: second - first {p['mean_diff']:+.4f} [{p['ci95'][0]:+.4f}, {p['ci95'][1]:+.4f}], "
-                  f"p {p['p_t']:.2g} (Wilcoxon {p['p_wilcoxon']:.2g}), n {p['n']}", flush=True)
+        result["paired"] = report_pairs(*result["runs"])
     if args.output:
         args.output.write_text(json.dumps(result, indent=1))
 

@@ -3,7 +3,7 @@ prompts, the null condition and the task's shipped embedding, scored on the same
 issue's "the best prompt against the null condition").
 
 Usage: python benchmarks/prompt_conditions.py [--task crawling] [--n 20] [--seed 0] [--workers 2]
-           [--profile quick] [-o results/prompts_crawling.json]
+           [--profile quick] [--weights W] [--prompts "a;b"] [-o results/prompts_crawling.json]
 Every condition draws sample i from the same x_T (``TableRun.sample_scores``, the sampler and
 scoring of Table 1's rows). Prints each condition's mean score and its paired difference from the
 null condition (95% t interval, paired t-test and Wilcoxon p-values); the JSON keeps the per-seed scores.
@@ -46,21 +46,27 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--profile", default="quick")
+    parser.add_argument("--weights", type=Path, help="prior weights file; default: the recipe's (the shipped prior)")
+    parser.add_argument("--prompts", help="';'-separated prompts instead of the dozen above")
+    parser.add_argument("--no-shipped", action="store_true", help="leave out the task's shipped embedding")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
     # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
     torch.set_num_threads(1)
 
-    conditions = {"null": None, "shipped embedding": np.load(task_embedding_path(args.task))}
-    conditions.update(zip(PROMPTS, embed_prompts(list(PROMPTS))))
+    prompts = args.prompts.split(";") if args.prompts else list(PROMPTS)
+    conditions = {"null": None}
+    if not args.no_shipped:
+        conditions["shipped embedding"] = np.load(task_embedding_path(args.task))
+    conditions.update(zip(prompts, embed_prompts(prompts)))
     scores: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         run = TableRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
-        dim = len(conditions["shipped embedding"])
+        dim = len(embed_prompts(prompts[:1])[0])
         for name, cond in conditions.items():
             start = time.perf_counter()
-            scores[name] = run.sample_scores(args.task, np.zeros(dim, np.float32) if cond is None else cond)
+            scores[name] = run.sample_scores(args.task, np.zeros(dim, np.float32) if cond is None else cond, args.weights)
             print(f"{name}: mean {np.mean(scores[name]):.5f} ± {np.std(scores[name], ddof=1):.5f} "
                   f"({time.perf_counter() - start:.0f} s)", flush=True)
     vs_null = {name: paired(s, scores["null"]) for name, s in scores.items() if name != "null"}
@@ -68,6 +74,7 @@ def main() -> None:
         print(f"{name} - null: {describe(r)}")
     if args.output:
         args.output.write_text(json.dumps({"task": args.task, "profile": args.profile, "seed": args.seed, "n": args.n,
+                                           "weights": str(args.weights or ""),
                                            "scores": scores, "vs_null": vs_null}, indent=1))
 
 
