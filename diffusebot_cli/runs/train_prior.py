@@ -111,8 +111,9 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
     schedule = Schedule.cosine()
     gen = torch.Generator().manual_seed(cfg.seed)
     step, elapsed = 0, 0.0
-    init_sha = hashlib.sha256(weights_file(None if cfg.init == "shipped" else cfg.init).read_bytes()).hexdigest() \
-        if cfg.init else ""
+    init_path = weights_file(None if cfg.init == "shipped" else cfg.init) if cfg.init else None
+    init = {"init_sha256": hashlib.sha256(init_path.read_bytes()).hexdigest(),
+            "init_step": load_prior(init_path)[1].get("step")} if init_path else {}
     ckpt_path = out_dir / "checkpoint.pt"
     if resume:
         if not ckpt_path.exists():
@@ -124,8 +125,8 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         gen.set_state(ck["gen"])
         step, elapsed = ck["step"], ck["elapsed"]
         log(f"resumed at step {step} ({elapsed / 60:.1f} min trained)")
-    elif cfg.init:
-        start, meta = load_prior(None if cfg.init == "shipped" else cfg.init)
+    elif init_path:
+        start, meta = load_prior(init_path)
         if start.config.to_dict() | {"n_ctx": 0} != mcfg.to_dict() | {"n_ctx": 0}:
             raise DiffusebotError(f"{meta['source']}: its model ({start.config.width} wide, {start.config.layers} "
                                   f"layers, {start.config.heads} heads, condition {start.config.cond_dim}-d) is not "
@@ -143,7 +144,7 @@ def train_prior(cfg: TrainConfig, out_dir: Path, *, resume: bool = False, force:
         meta = {"name": "diffusebot-prior", "model": mcfg.to_dict(), "encoder": "all-MiniLM-L6-v2",
                 "sample_points": cfg.sample_points, "step": step,
                 "train_minutes": round(elapsed / 60, 1), "final": final, "device": str(device),
-                "init_sha256": init_sha, "train": asdict(cfg)}
+                **init, "train": asdict(cfg)}
         return save_weights(out_dir / "ema.safetensors", ema.model.state_dict(), meta)
 
     n = len(points_all)

@@ -77,7 +77,7 @@ def test_init_starts_the_model_and_its_ema_from_a_weights_file(tmp_path):
     trained = torch.load(tmp_path / "second" / "checkpoint.pt", weights_only=False)["model"]
     for name, value in a.items():
         assert torch.equal(value, b[0].state_dict()[name]) and torch.equal(value, trained[name]), name
-    assert len(b[1]["init_sha256"]) == 64
+    assert len(b[1]["init_sha256"]) == 64 and b[1]["init_step"] == 5
     wide = load_train_config(RECIPE, "quick", ["max_steps=0", "corpus.per_family=2", "model.width=64", f"init={first}"])
     with pytest.raises(DiffusebotError, match="is not the recipe's"):
         train_prior(wide, tmp_path / "wide", log=lambda m: None)
