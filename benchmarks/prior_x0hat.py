@@ -82,7 +82,8 @@ def main() -> None:
     for w in args.weights:
         model, meta = load_prior(w or None)
         t0 = time.perf_counter()
-        per_t = {t: np.concatenate([x0hat_distances(model, prompts, s, recipe)[t] for s in seeds]) for t in TIMES}
+        by_seed = [x0hat_distances(model, prompts, s, recipe) for s in seeds]
+        per_t = {t: np.concatenate([d[t] for d in by_seed]) for t in TIMES}
         run = {"weights": str(weights_file(w or None)), "step": meta.get("step"),
                "chamfer": {str(t): per_t[t].tolist() for t in TIMES},
                "mean": {str(t): float(per_t[t].mean()) for t in TIMES}, "wall_s": time.perf_counter() - t0}
