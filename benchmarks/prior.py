@@ -90,7 +90,8 @@ def main() -> None:
         gen = generate_for(model, prompts, steps=args.steps, method=args.method, precision=args.precision,
                            guidance=args.guidance, n_points=args.points, seed=100)
         f = fidelity(torch.from_numpy(gen), fam_idx, ref_all, test["family"])
-        res["fidelity"] = {"overall": f["overall"], "n": len(prompts),
+        res["fidelity"] = {"overall": f["overall"], "n": len(prompts), "families": [names[k] for k in fam_idx],
+                           "hits": (f["nearest"] == fam_idx).astype(int).tolist(),
                            "per_family": {names[k]: v for k, v in f["per_family"].items()}}
         save()
         log(f"fidelity {f['overall']:.3f}")
