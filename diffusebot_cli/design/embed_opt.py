@@ -8,6 +8,12 @@ denoising loss of Eq. 5 over batches of D, updating only the condition c.
 Eq. 5's batches are drawn from the Filter's top-k list (``embed_opt.train_on``: ``topk``, the
 paper's "sampling distribution biased toward higher task performance"; ``weighted`` draws from all
 of D with score-softmax weights), so c is fitted to the samples selected for their score.
+``advantage`` is a policy gradient instead: each step lowers sum_i a_i L_i over the epoch's fresh
+samples, a_i their z-scored scores and L_i Eq. 5's loss, all samples at the same t and noise. Since
+-L bounds log p(x0 | c), this follows grad_c E[score] = E[(score - mean) grad_c log p(x0 | c)];
+as sum_i a_i = 0, the pull that every sample shares cancels within each step, and samples below the
+mean push c away from them. Unlike the top-k list it holds no old samples that the sampler has
+moved away from (docs/RESULTS.md, "A policy gradient for Eq. 5").
 
 ``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
@@ -169,7 +175,12 @@ def optimise_embedding(
         scores = np.array([r.score for r in results], np.float32)
         state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
         loss_value = float("nan")
-        if opt is not None and len(state.buffer) >= cfg.min_buffer_size:
+        if opt is not None and len(state.buffer) >= cfg.min_buffer_size and cfg.train_on == "advantage":
+            loss_value = _train_advantage(
+                model, c, opt, x0, scores, cfg.batch_size, cfg.train_iters_per_epoch, schedule,
+                epoch_generator(seed, stream, epoch, 1),
+            )
+        elif opt is not None and len(state.buffer) >= cfg.min_buffer_size:
             loss_value = _train(
                 model,
                 c,
@@ -239,3 +250,35 @@ def _train(
     return float(np.mean(losses))
 
 
+def _train_advantage(
+    model: torch.nn.Module,
+    c: torch.Tensor,
+    opt: torch.optim.Adam,
+    points: np.ndarray,
+    scores: np.ndarray,
+    repeats: int,
+    iters: int,
+    schedule: Schedule,
+    gen: torch.Generator,
+) -> float:
+    """``iters`` Adam steps on mean_r mean_i a_i L(x_i, t_r, eps_r), with a_i the z-scored ``scores``
+    of the epoch's samples ``points`` and ``repeats`` draws of (t, eps) shared by all samples;
+    returns the mean Eq. 5 loss (unweighted). Equal scores give a = 0: c gets no gradient."""
+    s = scores.astype(np.float64)
+    spread = s.std()
+    a = torch.from_numpy(((s - s.mean()) / spread if spread > 0 else np.zeros_like(s)).astype(np.float32))
+    n = len(points)
+    x0 = torch.from_numpy(np.asarray(points, np.float32)).repeat(repeats, 1, 1)  # repeat-major
+    weights = a.repeat(repeats)
+    losses = []
+    for _ in range(iters):
+        t = torch.randint(0, schedule.T, (repeats,), generator=gen).repeat_interleave(n)
+        noise = torch.randn((repeats, *x0.shape[1:]), generator=gen).repeat_interleave(n, dim=0)
+        loss = denoising_loss(model, x0, c.expand(len(x0), -1), t, noise, schedule, per_sample=True)
+        # the policy gradient of E[score] with Eq. 5's loss as -log p(x0 | c): good samples' loss down, poor ones' up
+        objective = torch.mean(weights * loss)
+        opt.zero_grad(set_to_none=True)
+        objective.backward()
+        opt.step()
+        losses.append(float(loss.detach().mean()))
+    return float(np.mean(losses))

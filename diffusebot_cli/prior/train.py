@@ -95,14 +95,16 @@ def model_config(cfg: TrainConfig, cond_dim: int) -> TransformerConfig:
 
 
 def denoising_loss(model, x0: torch.Tensor, cond: torch.Tensor, t: torch.Tensor, noise: torch.Tensor,
-                   schedule: Schedule | None = None) -> torch.Tensor:
+                   schedule: Schedule | None = None, per_sample: bool = False) -> torch.Tensor:
     """E||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 (Eq. 2; Eq. 5 when x0 are the model's own
     samples and only ``cond`` requires grad, as embedding optimisation does).  ``t`` are
-    original-scale integer timesteps; returns the mean over batch, points and channels."""
+    original-scale integer timesteps; returns the mean over batch, points and channels, or with
+    ``per_sample`` one mean per batch element, shape (B,)."""
     schedule = schedule or Schedule.cosine()
     x_t = schedule.q_sample(x0, t, noise)
     out = model(x_t, t.float(), cond)
-    return torch.mean((out[..., : x0.shape[-1]].float() - noise) ** 2)
+    squared = (out[..., : x0.shape[-1]].float() - noise) ** 2
+    return squared.flatten(1).mean(1) if per_sample else torch.mean(squared)
 
 
 class EMA:

@@ -169,16 +169,41 @@ def test_the_baseline_is_the_same_loss_on_the_fresh_samples():
     assert moved["none"] > 0.05 and moved["fresh"] == 0.0
 
 
-@pytest.mark.parametrize("baseline", ["none", "fresh"])
-def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, baseline):
+def test_the_advantage_weights_cancel_at_shared_t_and_noise():
+    # two copies of one sample, scored 1 and 0: their z-scores are +1 and -1 and both losses are
+    # taken at the same t and noise, so the objective's gradient is 0 and c stays put (to float
+    # rounding; SGD, since Adam would blow rounding up to a full step). Drawing t or noise per
+    # sample instead, or weights that do not sum to zero, moves c; two different samples move it.
+    # Which way c moves is the end-to-end test's below.
+    from diffusebot_cli.design.embed_opt import _train_advantage
+    from diffusebot_cli.prior.schedule import Schedule
+
+    model = tiny_prior()
+    rng = np.random.default_rng(0)
+    one = rng.normal(size=(1, 16, 3)).astype(np.float32)
+    two = rng.normal(size=(2, 16, 3)).astype(np.float32)
+    moved = {}
+    for name, points in (("copies", np.concatenate([one, one])), ("different", two)):
+        c = torch.zeros(8, requires_grad=True)
+        loss = _train_advantage(model, c, torch.optim.SGD([c], lr=1.0), points, np.array([1.0, 0.0], np.float32), 3, 8,
+                                Schedule.cosine(), torch.Generator().manual_seed(0))
+        moved[name] = float(c.detach().abs().max())
+        assert loss > 0  # the logged loss is Eq. 5's, not the weighted objective (which is near 0)
+    assert moved["copies"] < 1e-6 and moved["different"] > 1e-3, moved
+
+
+@pytest.mark.parametrize("rule", ["topk", "fresh", "advantage"])
+def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, rule):
     # the loop end to end on a prior whose samples follow c (a Gaussian with mean c_0 along x) and a
-    # score that rewards a larger mean x: Eq. 5 on the best samples must raise the fresh samples'
-    # score epoch by epoch against the same streams with c frozen (lr 0), with the fresh-sample
-    # baseline as without it (the stand-in prior is consistent, so the baseline only cuts noise)
+    # score that rewards a larger mean x: Eq. 5 on the best samples (alone, or less the fresh-sample
+    # baseline) or the advantage-weighted loss must raise the fresh samples' score epoch by epoch
+    # against the same streams with c frozen (lr 0). The stand-in prior is consistent, so the
+    # baseline only cuts noise.
+    train_on, baseline = ("topk", "fresh") if rule == "fresh" else (rule, "none")
     steps = ["embed_opt.epochs=6", "embed_opt.samples_per_epoch=6", "embed_opt.buffer_size=12",
              "embed_opt.min_buffer_size=6", "embed_opt.top_k=3", "embed_opt.batch_size=6",
              "embed_opt.train_iters_per_epoch=10", "prior.steps=16", "prior.guidance_scale=1.0",
-             f"embed_opt.baseline={baseline}"]
+             f"embed_opt.baseline={baseline}", f"embed_opt.train_on={train_on}"]
     curves = {}
     for lr in (0.0, 0.1):
         recipe = load_recipe("crawling", "quick", SETTINGS + steps + [f"embed_opt.learning_rate={lr}"])
