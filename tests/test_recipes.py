@@ -75,6 +75,7 @@ def test_overrides_apply_with_types():
         ("sim.dtype=float16", "sim.dtype must be float32 or float64"),
         ("codesign.gradient_map=voxels", "codesign.gradient_map must be kernel, fill or both"),
         ("embed_opt.baseline=mean", "embed_opt.baseline must be none or fresh"),
+        ("embed_opt.train_on=best", "embed_opt.train_on must be topk, weighted or advantage"),
         ("setup.workspace=3", "'setup.workspace' must be a list"),
         ("nosuchsection.x=1", "unknown recipe key 'nosuchsection'"),
         ("novalue", "must look like key.path=value"),
@@ -100,3 +101,8 @@ def test_bad_recipe_files(tmp_path):
         load_recipe(bad, "paper")
     with pytest.raises(RecipeError, match="unknown task 'swimming'"):
         load_recipe("swimming")
+
+
+def test_the_fresh_baseline_is_refused_with_advantage_weights():
+    with pytest.raises(RecipeError, match="does not apply to train_on advantage"):
+        load_recipe("crawling", overrides=["embed_opt.train_on=advantage", "embed_opt.baseline=fresh"])
