@@ -91,6 +91,7 @@ SCHEMA: dict[str, dict[str, DatasetSpec]] = {
         "buffer/points": _opt("float32", ("B", "P", 3), "the online dataset D of Algorithm 1: samples"),
         "buffer/scores": _opt("float32", ("B",), "the task score of each buffered sample"),
         "buffer/order": _opt("int64", ("B",), "arrival order of each buffered sample (larger is newer)"),
+        "coordinates": _opt("float32", ("K",), "embed_opt.space captions: the trained w of c = start + w B"),
     },
     "design": {
         **_ROBOT,

@@ -205,6 +205,11 @@ class EmbedOptConfig:
         "none", "Eq. 5's control variate: none (the paper) or fresh (subtract the same loss on the epoch's own "
         "samples, whose expected gradient is zero for a prior consistent with its sampler; docs/RESULTS.md)"
     )
+    space: str = _f(
+        "full", "where c is trained: full (all of its coordinates, as the paper) or captions (c = start + w B, "
+        "B the training captions' leading principal directions; docs/RESULTS.md)"
+    )
+    rank: int = _f(16, "principal directions of the captions that space captions trains (1 to 64)")
     batch_size: int = _f(
         6, "batch size of the Eq. 5 objective (train_on advantage: draws of t and noise per step, each over all "
         "of the epoch's samples)"
@@ -478,6 +483,8 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.embed_opt.baseline in ("none", "fresh"), "embed_opt.baseline must be none or fresh"),
         (recipe.embed_opt.baseline == "none" or recipe.embed_opt.train_on != "advantage",
          "embed_opt.baseline fresh does not apply to train_on advantage, whose weights are already centred"),
+        (recipe.embed_opt.space in ("full", "captions"), "embed_opt.space must be full or captions"),
+        (1 <= recipe.embed_opt.rank <= 64, "embed_opt.rank must lie in [1, 64]"),
         (recipe.codesign.gradient_map in ("kernel", "fill", "both"), "codesign.gradient_map must be kernel, fill or both"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),
         (recipe.codesign.t_min <= recipe.codesign.t_max, "codesign.t_min must not exceed codesign.t_max"),

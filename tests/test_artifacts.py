@@ -12,7 +12,7 @@ from diffusebot_cli.errors import ArtifactError
 
 from .conftest import REPO
 
-SIZES = {"S": 2, "P": 64, "N": 50, "T": 5, "A": 4, "D": 16, "B": 3, "V": 8, "F": 12, "H": 7}
+SIZES = {"S": 2, "P": 64, "N": 50, "T": 5, "A": 4, "D": 16, "B": 3, "V": 8, "F": 12, "H": 7, "K": 4}
 
 
 def example_data(kind: str, required_only: bool = False) -> dict[str, np.ndarray]:

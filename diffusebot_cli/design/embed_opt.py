@@ -15,6 +15,10 @@ as sum_i a_i = 0, the pull that every sample shares cancels within each step, an
 mean push c away from them. Unlike the top-k list it holds no old samples that the sampler has
 moved away from (docs/RESULTS.md, "A policy gradient for Eq. 5").
 
+``embed_opt.space: captions`` trains coordinates w of c = c_start + w B instead of c itself, B the
+captions' leading principal directions (:mod:`diffusebot_cli.prior.caption_space`), so c stays in
+the span of the conditions the prior was trained on.
+
 ``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
 log p(x0 | c) in c is zero (the score identity), so for a prior consistent with its sampler the
@@ -49,6 +53,7 @@ from diffusebot_cli.design.buffer import Buffer
 from diffusebot_cli.design.cache_key import condition_hash
 from diffusebot_cli.design.objective import EvalResult
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.caption_space import load_basis
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.schedule import Schedule
 from diffusebot_cli.prior.train import denoising_loss
@@ -79,6 +84,7 @@ class EmbedOptState:
     epochs_done: int = 0
     history: dict[str, list[float]] = field(default_factory=lambda: {c: [] for c in HISTORY_COLUMNS})
     optimizer: dict[str, np.ndarray] = field(default_factory=dict)
+    coordinates: np.ndarray | None = None  # w of c = c_start + w B (``embed_opt.space: captions``)
 
 
 def adam_arrays(opt: torch.optim.Adam, params: list[torch.Tensor]) -> dict[str, np.ndarray]:
@@ -136,10 +142,11 @@ def optimise_embedding(
     if state.embedding.shape != (cond_dim,):
         raise DiffusebotError(f"embedding has shape {state.embedding.shape}, the prior expects ({cond_dim},)")
     schedule = Schedule.cosine()
-    c = torch.tensor(state.embedding, requires_grad=(mode == "embedding"))
+    condition, params = _condition(cfg, state, mode, prompt_embedding, cond_dim)
     for p in model.parameters():
         p.requires_grad_(mode == "finetune")
-    params = [c] if mode == "embedding" else list(model.parameters()) if mode == "finetune" else []
+    if mode == "finetune":
+        params = list(model.parameters())
     lr = cfg.finetune_learning_rate if mode == "finetune" else cfg.learning_rate
     opt = torch.optim.Adam(params, lr=lr) if params else None
     if opt is not None and mode == "embedding" and state.optimizer:
@@ -159,7 +166,7 @@ def optimise_embedding(
         x0 = (
             sample(
                 model,
-                c.detach(),
+                condition().detach(),
                 n=cfg.samples_per_epoch,
                 steps=recipe.prior.steps,
                 method=recipe.prior.sampler,
@@ -177,13 +184,13 @@ def optimise_embedding(
         loss_value = float("nan")
         if opt is not None and len(state.buffer) >= cfg.min_buffer_size and cfg.train_on == "advantage":
             loss_value = _train_advantage(
-                model, c, opt, x0, scores, cfg.batch_size, cfg.train_iters_per_epoch, schedule,
+                model, condition, opt, x0, scores, cfg.batch_size, cfg.train_iters_per_epoch, schedule,
                 epoch_generator(seed, stream, epoch, 1),
             )
         elif opt is not None and len(state.buffer) >= cfg.min_buffer_size:
             loss_value = _train(
                 model,
-                c,
+                condition,
                 opt,
                 state.buffer,
                 state.buffer.training_weights(cfg.top_k, cfg.train_on),
@@ -204,7 +211,9 @@ def optimise_embedding(
         }
         for name in HISTORY_COLUMNS:
             state.history[name].append(row[name])
-        state.embedding = c.detach().numpy().astype(np.float32)
+        state.embedding = condition().detach().numpy().astype(np.float32)
+        if cfg.space == "captions" and mode == "embedding":
+            state.coordinates = params[0].detach().numpy().astype(np.float32)
         state.optimizer = adam_arrays(opt, params) if opt is not None and mode == "embedding" else {}
         state.epochs_done += 1
         epochs_this_call += 1
@@ -213,9 +222,27 @@ def optimise_embedding(
     return state
 
 
+def _condition(
+    cfg, state: EmbedOptState, mode: str, prompt_embedding: np.ndarray | None, cond_dim: int
+) -> tuple[Callable[[], torch.Tensor], list[torch.Tensor]]:
+    """The condition c as a function of the trained tensors, and those tensors (none outside
+    ``embedding`` mode): c itself, or with ``space: captions`` the coordinates w of
+    c = c_start + w B."""
+    if mode != "embedding" or cfg.space == "full":
+        c = torch.tensor(state.embedding, requires_grad=(mode == "embedding"))
+        return (lambda: c), ([c] if mode == "embedding" else [])
+    basis = torch.from_numpy(load_basis(cfg.rank))
+    if basis.shape[1] != cond_dim:
+        raise DiffusebotError(f"the caption basis has {basis.shape[1]} dimensions, the prior's condition {cond_dim}")
+    start = torch.zeros(cond_dim) if prompt_embedding is None else torch.from_numpy(np.asarray(prompt_embedding, np.float32))
+    w = torch.tensor(np.zeros(cfg.rank, np.float32) if state.coordinates is None else state.coordinates,
+                     requires_grad=True)
+    return (lambda: start + w @ basis), [w]
+
+
 def _train(
     model: torch.nn.Module,
-    c: torch.Tensor,
+    condition: Callable[[], torch.Tensor],
     opt: torch.optim.Adam,
     buffer: Buffer,
     weights: np.ndarray,
@@ -235,7 +262,7 @@ def _train(
         x0 = torch.from_numpy(buffer.points[idx.numpy()])
         t = torch.randint(0, schedule.T, (batch_size,), generator=gen)
         noise = torch.randn(x0.shape, generator=gen)
-        cond = c.expand(batch_size, -1)
+        cond = condition().expand(batch_size, -1)
         # Eq. 5: min_c E ||eps - eps_theta(x_t(x0, eps, t), t, c)||^2 over x0 from D's top-k (its best samples)
         loss = denoising_loss(model, x0, cond, t, noise, schedule)
         objective = loss
@@ -252,7 +279,7 @@ def _train(
 
 def _train_advantage(
     model: torch.nn.Module,
-    c: torch.Tensor,
+    condition: Callable[[], torch.Tensor],
     opt: torch.optim.Adam,
     points: np.ndarray,
     scores: np.ndarray,
@@ -274,7 +301,7 @@ def _train_advantage(
     for _ in range(iters):
         t = torch.randint(0, schedule.T, (repeats,), generator=gen).repeat_interleave(n)
         noise = torch.randn((repeats, *x0.shape[1:]), generator=gen).repeat_interleave(n, dim=0)
-        loss = denoising_loss(model, x0, c.expand(len(x0), -1), t, noise, schedule, per_sample=True)
+        loss = denoising_loss(model, x0, condition().expand(len(x0), -1), t, noise, schedule, per_sample=True)
         # the policy gradient of E[score] with Eq. 5's loss as -log p(x0 | c): good samples' loss down, poor ones' up
         objective = torch.mean(weights * loss)
         opt.zero_grad(set_to_none=True)

@@ -4,6 +4,7 @@ algorithm (Algorithm 1, Eq. 5) is :mod:`diffusebot_cli.design.embed_opt`."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -18,6 +19,7 @@ from diffusebot_cli.design.buffer import Buffer
 from diffusebot_cli.design.cache_key import Parts, code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
 from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, MODES, EmbedOptState, optimise_embedding
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.prior.caption_space import BASIS_FILE
 from diffusebot_cli.prior.weights import load_prior, save_weights
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
 from diffusebot_cli.runs.evaluate import Evaluator, evaluate_all
@@ -27,14 +29,18 @@ def checkpoint_parts(
     recipe: Recipe, *, seed: int, weights_sha256: str, prompt_embedding: np.ndarray | None
 ) -> dict[str, str | int]:
     """The parts of a checkpoint's content key: recipe, seed, prior weights, starting condition and
-    the scoring code (resuming across a simulator change would mix two simulators' scores)."""
-    return {
+    the scoring code (resuming across a simulator change would mix two simulators' scores); with
+    ``embed_opt.space: captions`` the caption basis too."""
+    parts = {
         "recipe": recipe_hash(recipe),
         "seed": seed,
         "weights": weights_sha256,
         "condition": condition_hash(prompt_embedding),
         "code": code_hash(),
     }
+    if recipe.embed_opt.space == "captions":
+        parts["basis"] = hashlib.sha256(BASIS_FILE.read_bytes()).hexdigest()[:16]
+    return parts
 
 
 def checkpoint_mismatch(path: Path, parts: Parts) -> str | None:
@@ -56,6 +62,8 @@ def save_state(
         for name, values in state.history.items():
             data[f"history/{name}"] = np.asarray(values, np.float32)
     data.update(state.optimizer)
+    if state.coordinates is not None:
+        data["coordinates"] = state.coordinates.astype(np.float32)
     return write_artifact(
         path,
         "embedding",
@@ -88,7 +96,8 @@ def load_state(path: Path, recipe: Recipe, *, mode: str) -> tuple[EmbedOptState,
     buffer = Buffer(d["buffer/points"], d["buffer/scores"], d["buffer/order"])
     history = {c: d[f"history/{c}"].tolist() if f"history/{c}" in d else [] for c in HISTORY_COLUMNS}
     optimizer = {k: v for k, v in d.items() if k.startswith("optimizer/")}
-    state = EmbedOptState(d["embedding"], buffer, int(art.attrs["epochs_done"]), history, optimizer)
+    state = EmbedOptState(d["embedding"], buffer, int(art.attrs["epochs_done"]), history, optimizer,
+                          d.get("coordinates"))
     return state, int(art.seed or 0)
 
 

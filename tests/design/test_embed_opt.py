@@ -19,17 +19,17 @@ SETTINGS = [
 ]
 
 
-def tiny_prior() -> PointDiffusionTransformer:
+def tiny_prior(cond_dim: int = 8) -> PointDiffusionTransformer:
     torch.manual_seed(0)
-    cfg = TransformerConfig(input_channels=3, output_channels=3, n_ctx=16, width=16, layers=1, heads=2, cond_dim=8)
+    cfg = TransformerConfig(input_channels=3, output_channels=3, n_ctx=16, width=16, layers=1, heads=2, cond_dim=cond_dim)
     model = PointDiffusionTransformer(cfg).eval()
     torch.nn.init.normal_(model.output_proj.weight, std=0.2)  # Point-E zero-inits it: no gradient to c
     return model
 
 
-def run(tmp_path, name, recipe=None, seed=3, weights_sha256="weights-a", **kw):
+def run(tmp_path, name, recipe=None, seed=3, weights_sha256="weights-a", model=None, **kw):
     recipe = recipe or load_recipe("crawling", "quick", SETTINGS)
-    return run_embed_opt(recipe, tmp_path / name / "embedding.h5", spread_factory, model=tiny_prior(),
+    return run_embed_opt(recipe, tmp_path / name / "embedding.h5", spread_factory, model=model or tiny_prior(),
                          weights_sha256=weights_sha256, seed=seed, **kw)
 
 
@@ -54,6 +54,25 @@ def test_resume_after_interruption_equals_uninterrupted(tmp_path):
     resumed = run(tmp_path, "killed", resume=True)
     np.testing.assert_array_equal(resumed.embedding, full.embedding)
     np.testing.assert_array_equal(resumed.buffer.scores, full.buffer.scores)
+    assert resumed.history["mean_score"] == full.history["mean_score"]
+
+
+def test_the_captions_space_keeps_c_in_their_span_and_resumes_exactly(tmp_path):
+    # space captions: c = start + w B, so c - start has no part outside the rows of B; a killed
+    # run resumes from its saved w to the same c as an uninterrupted one
+    from diffusebot_cli.prior.caption_space import load_basis
+
+    recipe = load_recipe("crawling", "quick", SETTINGS + ["embed_opt.space=captions", "embed_opt.rank=4"])
+    start = np.full(384, 0.1, np.float32)
+    full = run(tmp_path, "full", recipe=recipe, model=tiny_prior(384), prompt_embedding=start)
+    basis = load_basis(4).astype(np.float64)
+    moved = full.embedding - start
+    inside = moved @ np.linalg.pinv(basis) @ basis
+    assert np.linalg.norm(moved) > 0.01 and np.linalg.norm(moved - inside) < 1e-5 * np.linalg.norm(moved)
+    np.testing.assert_allclose(full.coordinates @ basis + start, full.embedding, atol=1e-5)
+    run(tmp_path, "killed", recipe=recipe, model=tiny_prior(384), prompt_embedding=start, stop_after=2)
+    resumed = run(tmp_path, "killed", recipe=recipe, model=tiny_prior(384), prompt_embedding=start, resume=True)
+    np.testing.assert_array_equal(resumed.embedding, full.embedding)
     assert resumed.history["mean_score"] == full.history["mean_score"]
 
 
@@ -163,7 +182,7 @@ def test_the_baseline_is_the_same_loss_on_the_fresh_samples():
     for name, baseline in (("none", None), ("fresh", points)):
         c = torch.zeros(8, requires_grad=True)
         opt = torch.optim.Adam([c], lr=0.05)
-        loss = _train(model, c, opt, buffer, np.ones(1), baseline, 3, 4, Schedule.cosine(), torch.Generator().manual_seed(0))
+        loss = _train(model, lambda: c, opt, buffer, np.ones(1), baseline, 3, 4, Schedule.cosine(), torch.Generator().manual_seed(0))
         moved[name] = float(c.detach().abs().max())
         assert loss > 0  # the logged loss is Eq. 5's, not the difference
     assert moved["none"] > 0.05 and moved["fresh"] == 0.0
@@ -185,29 +204,30 @@ def test_the_advantage_weights_cancel_at_shared_t_and_noise():
     moved = {}
     for name, points in (("copies", np.concatenate([one, one])), ("different", two)):
         c = torch.zeros(8, requires_grad=True)
-        loss = _train_advantage(model, c, torch.optim.SGD([c], lr=1.0), points, np.array([1.0, 0.0], np.float32), 3, 8,
+        loss = _train_advantage(model, lambda: c, torch.optim.SGD([c], lr=1.0), points, np.array([1.0, 0.0], np.float32), 3, 8,
                                 Schedule.cosine(), torch.Generator().manual_seed(0))
         moved[name] = float(c.detach().abs().max())
         assert loss > 0  # the logged loss is Eq. 5's, not the weighted objective (which is near 0)
     assert moved["copies"] < 1e-6 and moved["different"] > 1e-3, moved
 
 
-@pytest.mark.parametrize("rule", ["topk", "fresh", "advantage"])
+@pytest.mark.parametrize("rule", ["topk", "fresh", "advantage", "captions"])
 def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, rule):
     # the loop end to end on a prior whose samples follow c (a Gaussian with mean c_0 along x) and a
     # score that rewards a larger mean x: Eq. 5 on the best samples (alone, or less the fresh-sample
     # baseline) or the advantage-weighted loss must raise the fresh samples' score epoch by epoch
     # against the same streams with c frozen (lr 0). The stand-in prior is consistent, so the
     # baseline only cuts noise.
-    train_on, baseline = ("topk", "fresh") if rule == "fresh" else (rule, "none")
+    train_on, baseline = {"fresh": ("topk", "fresh"), "captions": ("advantage", "none")}.get(rule, (rule, "none"))
+    space = ["embed_opt.space=captions", "embed_opt.rank=8"] if rule == "captions" else []
     steps = ["embed_opt.epochs=6", "embed_opt.samples_per_epoch=6", "embed_opt.buffer_size=12",
              "embed_opt.min_buffer_size=6", "embed_opt.top_k=3", "embed_opt.batch_size=6",
              "embed_opt.train_iters_per_epoch=10", "prior.steps=16", "prior.guidance_scale=1.0",
-             f"embed_opt.baseline={baseline}", f"embed_opt.train_on={train_on}"]
+             f"embed_opt.baseline={baseline}", f"embed_opt.train_on={train_on}", *space]
     curves = {}
     for lr in (0.0, 0.1):
         recipe = load_recipe("crawling", "quick", SETTINGS + steps + [f"embed_opt.learning_rate={lr}"])
-        state = run_embed_opt(recipe, tmp_path / str(lr) / "e.h5", CentroidEvaluator, model=GaussianPrior(),
+        state = run_embed_opt(recipe, tmp_path / str(lr) / "e.h5", CentroidEvaluator, model=GaussianPrior(cond_dim=384),
                               weights_sha256="", seed=3)
         curves[lr] = np.array(state.history["mean_score"])
     gain = curves[0.1] - curves[0.0]
