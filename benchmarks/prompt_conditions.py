@@ -3,10 +3,15 @@ prompts, the null condition and the task's shipped embedding, scored on the same
 issue's "the best prompt against the null condition").
 
 Usage: python benchmarks/prompt_conditions.py [--task crawling] [--n 20] [--seed 0] [--workers 2]
-           [--profile quick] [--weights W] [--prompts "a;b"] [-o results/prompts_crawling.json]
+           [--profile quick] [--weights W] [--prompts "a;b"] [--random K --norm R [--random-space captions]]
+           [-o results/prompts_crawling.json]
 Every condition draws sample i from the same x_T (``TableRun.sample_scores``, the sampler and
 scoring of Table 1's rows). Prints each condition's mean score and its paired difference from the
 null condition (95% t interval, paired t-test and Wilcoxon p-values); the JSON keeps the per-seed scores.
+``--random K --norm R`` adds K conditions in random directions of norm R (seeded, Gaussian in all
+384 coordinates, or with ``--random-space captions`` in the span of the caption basis of
+``embed_opt.space: captions``): does a step of an embedding optimiser's size, in a direction it
+does not know, lower the score?
 """
 
 import argparse
@@ -19,6 +24,7 @@ import numpy as np
 import torch
 
 from diffusebot_cli.design.stats import describe, paired
+from diffusebot_cli.prior.caption_space import load_basis
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.runs.paper_tables import MANUAL_TEXT, TableRun
@@ -49,6 +55,10 @@ def main() -> None:
     parser.add_argument("--weights", type=Path, help="prior weights file; default: the recipe's (the shipped prior)")
     parser.add_argument("--prompts", help="';'-separated prompts instead of the dozen above")
     parser.add_argument("--no-shipped", action="store_true", help="leave out the task's shipped embedding")
+    parser.add_argument("--random", type=int, default=0, help="conditions in random directions, instead of the prompts")
+    parser.add_argument("--norm", type=float, default=5.0, help="their norm")
+    parser.add_argument("--random-space", choices=("full", "captions"), default="full")
+    parser.add_argument("--rank", type=int, default=16, help="the caption basis's rank for --random-space captions")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
@@ -59,7 +69,12 @@ def main() -> None:
     conditions = {"null": None}
     if not args.no_shipped:
         conditions["shipped embedding"] = np.load(task_embedding_path(args.task))
-    conditions.update(zip(prompts, embed_prompts(prompts)))
+    conditions.update(zip(prompts, embed_prompts(prompts)) if not args.random else [])
+    for j in range(args.random):
+        rng = np.random.default_rng([args.seed, j])
+        basis = load_basis(args.rank).astype(np.float64)
+        v = rng.normal(size=args.rank) @ basis if args.random_space == "captions" else rng.normal(size=basis.shape[1])
+        conditions[f"random {args.random_space} {j} (|c| = {args.norm:g})"] = (v / np.linalg.norm(v) * args.norm).astype(np.float32)
     scores: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         run = TableRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
