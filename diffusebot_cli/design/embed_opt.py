@@ -13,7 +13,8 @@ samples, a_i their z-scored scores and L_i Eq. 5's loss, all samples at the same
 -L bounds log p(x0 | c), this follows grad_c E[score] = E[(score - mean) grad_c log p(x0 | c)];
 as sum_i a_i = 0, the pull that every sample shares cancels within each step, and samples below the
 mean push c away from them. Unlike the top-k list it holds no old samples that the sampler has
-moved away from (docs/RESULTS.md, "A policy gradient for Eq. 5").
+moved away from. On crawling with prior v2 it beat the null condition in none of three runs
+(docs/RESULTS.md, "A policy gradient for Eq. 5"), so ``topk`` stays the default.
 
 ``embed_opt.space: captions`` trains coordinates w of c = c_start + w B instead of c itself, B the
 captions' leading principal directions (:mod:`diffusebot_cli.prior.caption_space`), so c stays in

@@ -1,12 +1,14 @@
 """The captions' subspace of the condition space, for embedding optimisation (``embed_opt.space``).
 
 The prior was trained on 337 distinct captions (``shapes/families.py``, encoded by ``prior/text.py``),
-each a 384-d vector of norm sqrt(384). A c off their span is a condition the prior never saw, and
-in 384 free dimensions an epoch's 24 scores cannot tell Eq. 5's signal from its noise (docs/RESULTS.md,
-"Embedding optimisation in the captions' subspace"). ``embed_opt.space: captions`` therefore
-optimises c = c_start + sum_k w_k b_k over the leading principal directions b_k of the caption
-vectors (uncentred, so the captions' shared direction is one of them), each scaled to the captions'
-RMS coordinate along it: w_k = +-1 moves c by a typical caption's extent along b_k.
+each a 384-d vector of norm sqrt(384). A c off their span is a condition the prior never saw: on
+crawling, random full-space directions of an optimiser step's size lower the score, random
+directions in the span do not. ``embed_opt.space: captions`` optimises c = c_start + sum_k w_k b_k
+over the leading principal directions b_k of the caption vectors (uncentred, so the captions'
+shared direction is one of them), each scaled to the captions' RMS coordinate along it: w_k = +-1
+moves c by a typical caption's extent along b_k. Measured on crawling it did not make Eq. 5 beat
+the null condition (docs/RESULTS.md, "A policy gradient for Eq. 5, and Eq. 5 in the captions'
+subspace"), so ``full`` stays the default.
 
 The basis is a shipped file, because the design loops must not need the text encoder;
 ``tests/prior/test_caption_space.py`` checks it against the families and the encoder of today.
