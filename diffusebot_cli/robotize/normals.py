@@ -104,7 +104,9 @@ def signed_pca_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     """
     values, vectors, _ = weighted_covariance(points, k)
     outward = centroid_normals(points, 2 * k)
-    weights = (values[:, :1] / np.maximum(values, 1e-300)) ** 2
+    # both floored: a flat neighbourhood's rounding-negative least variance must weigh 1, not overflow
+    floored = np.maximum(values, 1e-300)
+    weights = (floored[:, :1] / floored) ** 2
     along = np.einsum("pij,pi->pj", vectors, outward) * weights
     projected = np.einsum("pij,pj->pi", vectors, along)
     return projected / max(np.linalg.norm(projected, axis=1).mean(), 1e-300)

@@ -29,3 +29,16 @@ def test_signed_pca_normals_move_in_proportion_to_the_points():
     moved = [np.linalg.norm(signed_pca_normals(points + np.random.default_rng(1).normal(0, eps, points.shape), 16) - base,
                             axis=1).max() for eps in (1e-6, 1e-5)]
     assert moved[0] < 5e-3 and 5 < moved[1] / moved[0] < 20
+
+
+def test_coincident_points_give_finite_signed_normals_without_overflow():
+    # 40 points at one place: their neighbourhood covariances are 0 up to rounding, some
+    # eigenvalues slightly negative; the least-variance weight must come out 1, not overflow
+    import warnings
+
+    rng = np.random.default_rng(0)
+    points = np.concatenate([np.repeat(rng.normal(size=(1, 3)), 40, 0), rng.normal(size=(60, 3))]).astype(np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        normals = signed_pca_normals(points)
+    assert np.isfinite(normals).all()
