@@ -15,7 +15,8 @@ compared run seed by run seed).
 ``python benchmarks/eo_vs_null.py --placebo R.json E.json`` runs nothing: R is a
 ``prompt_conditions.py --random`` file of the same task and seeds; it prints the random
 directions' per-seed mean against null, and each of E's runs against that mean (is the direction
-the optimiser chose better than a random one of its size?).
+the optimiser chose better than a random one of its size?). ``--placebo-prefix P`` averages R's
+conditions whose names start with P instead (a prompt's name: E against that prompt).
 """
 
 import argparse
@@ -46,16 +47,16 @@ def compare(a_path: Path, b_path: Path) -> None:
             print(f"{task} run seed {seed}: B - A {describe(r)}")
 
 
-def placebo(random_path: Path, eo_path: Path) -> None:
+def placebo(random_path: Path, eo_path: Path, prefix: str = "random") -> None:
     rand = json.loads(random_path.read_text())
     eo = json.loads(eo_path.read_text())["tasks"][rand["task"]]
     if eo["null"] != rand["scores"]["null"]:
         print("the two files' null rows differ, so their samples are not paired")
         return
-    mean = np.mean([v for k, v in rand["scores"].items() if k.startswith("random")], axis=0)
-    print(f"{rand['task']}: random directions' mean - null {describe(paired(mean, eo['null']))}")
+    mean = np.mean([v for k, v in rand["scores"].items() if k.startswith(prefix)], axis=0)
+    print(f"{rand['task']}: mean of '{prefix}*' - null {describe(paired(mean, eo['null']))}")
     for seed in sorted(eo["runs"], key=int):
-        print(f"run seed {seed} - random directions' mean {describe(paired(eo['runs'][seed]['scores'], mean))}")
+        print(f"run seed {seed} - mean of '{prefix}*' {describe(paired(eo['runs'][seed]['scores'], mean))}")
 
 
 def main() -> None:
@@ -70,12 +71,13 @@ def main() -> None:
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("A", "B"), help="print B - A per task and run seed")
     parser.add_argument("--placebo", nargs=2, type=Path, metavar=("RANDOM", "EO"),
                         help="print each EO run - the per-seed mean of prompt_conditions.py --random's directions")
+    parser.add_argument("--placebo-prefix", default="random", help="--placebo averages the conditions named so")
     args = parser.parse_args()
     if args.compare:
         compare(*args.compare)
         return
     if args.placebo:
-        placebo(*args.placebo)
+        placebo(*args.placebo, args.placebo_prefix)
         return
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
     # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)

@@ -70,11 +70,12 @@ def main() -> None:
     if not args.no_shipped:
         conditions["shipped embedding"] = np.load(task_embedding_path(args.task))
     conditions.update(zip(prompts, embed_prompts(prompts)) if not args.random else [])
+    basis = load_basis(args.rank).astype(np.float64)
     for j in range(args.random):
         rng = np.random.default_rng([args.seed, j])
-        basis = load_basis(args.rank).astype(np.float64)
         v = rng.normal(size=args.rank) @ basis if args.random_space == "captions" else rng.normal(size=basis.shape[1])
-        conditions[f"random {args.random_space} {j} (|c| = {args.norm:g})"] = (v / np.linalg.norm(v) * args.norm).astype(np.float32)
+        name = f"random {args.random_space} {j} (|c| = {args.norm:g})"
+        conditions[name] = (v / np.linalg.norm(v) * args.norm).astype(np.float32)
     scores: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         run = TableRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)

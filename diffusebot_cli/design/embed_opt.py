@@ -183,24 +183,16 @@ def optimise_embedding(
         scores = np.array([r.score for r in results], np.float32)
         state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
         loss_value = float("nan")
-        if opt is not None and len(state.buffer) >= cfg.min_buffer_size and cfg.train_on == "advantage":
-            loss_value = _train_advantage(
-                model, condition, opt, x0, scores, cfg.batch_size, cfg.train_iters_per_epoch, schedule,
-                epoch_generator(seed, stream, epoch, 1),
-            )
-        elif opt is not None and len(state.buffer) >= cfg.min_buffer_size:
-            loss_value = _train(
-                model,
-                condition,
-                opt,
-                state.buffer,
-                state.buffer.training_weights(cfg.top_k, cfg.train_on),
-                x0 if cfg.baseline == "fresh" else None,
-                cfg.batch_size,
-                cfg.train_iters_per_epoch,
-                schedule,
-                epoch_generator(seed, stream, epoch, 1),
-            )
+        if opt is not None and len(state.buffer) >= cfg.min_buffer_size:
+            gen = epoch_generator(seed, stream, epoch, 1)
+            if cfg.train_on == "advantage":
+                loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,
+                                              cfg.train_iters_per_epoch, schedule, gen)
+            else:
+                loss_value = _train(model, condition, opt, state.buffer,
+                                    state.buffer.training_weights(cfg.top_k, cfg.train_on),
+                                    x0 if cfg.baseline == "fresh" else None, cfg.batch_size,
+                                    cfg.train_iters_per_epoch, schedule, gen)
         top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]
         row = {
             "mean_score": float(scores.mean()),

@@ -4,7 +4,6 @@ algorithm (Algorithm 1, Eq. 5) is :mod:`diffusebot_cli.design.embed_opt`."""
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Callable
 from pathlib import Path
@@ -14,7 +13,7 @@ import numpy as np
 import torch
 
 from diffusebot_cli import console
-from diffusebot_cli.artifacts import atomic_path, read_artifact, write_artifact
+from diffusebot_cli.artifacts import atomic_path, read_artifact, sha256_file, write_artifact
 from diffusebot_cli.design.buffer import Buffer
 from diffusebot_cli.design.cache_key import Parts, code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
 from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, MODES, EmbedOptState, optimise_embedding
@@ -39,7 +38,7 @@ def checkpoint_parts(
         "code": code_hash(),
     }
     if recipe.embed_opt.space == "captions":
-        parts["basis"] = hashlib.sha256(BASIS_FILE.read_bytes()).hexdigest()[:16]
+        parts["basis"] = sha256_file(BASIS_FILE)
     return parts
 
 

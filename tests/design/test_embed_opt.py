@@ -182,7 +182,8 @@ def test_the_baseline_is_the_same_loss_on_the_fresh_samples():
     for name, baseline in (("none", None), ("fresh", points)):
         c = torch.zeros(8, requires_grad=True)
         opt = torch.optim.Adam([c], lr=0.05)
-        loss = _train(model, lambda: c, opt, buffer, np.ones(1), baseline, 3, 4, Schedule.cosine(), torch.Generator().manual_seed(0))
+        loss = _train(model, lambda c=c: c, opt, buffer, np.ones(1), baseline, 3, 4, Schedule.cosine(),
+                      torch.Generator().manual_seed(0))
         moved[name] = float(c.detach().abs().max())
         assert loss > 0  # the logged loss is Eq. 5's, not the difference
     assert moved["none"] > 0.05 and moved["fresh"] == 0.0
@@ -204,8 +205,9 @@ def test_the_advantage_weights_cancel_at_shared_t_and_noise():
     moved = {}
     for name, points in (("copies", np.concatenate([one, one])), ("different", two)):
         c = torch.zeros(8, requires_grad=True)
-        loss = _train_advantage(model, lambda: c, torch.optim.SGD([c], lr=1.0), points, np.array([1.0, 0.0], np.float32), 3, 8,
-                                Schedule.cosine(), torch.Generator().manual_seed(0))
+        loss = _train_advantage(model, lambda c=c: c, torch.optim.SGD([c], lr=1.0), points,
+                                np.array([1.0, 0.0], np.float32), 3, 8, Schedule.cosine(),
+                                torch.Generator().manual_seed(0))
         moved[name] = float(c.detach().abs().max())
         assert loss > 0  # the logged loss is Eq. 5's, not the weighted objective (which is near 0)
     assert moved["copies"] < 1e-6 and moved["different"] > 1e-3, moved
