@@ -53,6 +53,7 @@ class DatasetSpec:
     required: bool
     doc: str
     bounds: tuple[float, float] | None = None  # values must lie in (low, high]
+    nan_ok: bool = False  # NaN is a value (its meaning in ``doc``); Inf never is
 
 
 def _req(dtype: str, shape: Shape, doc: str, bounds: tuple[float, float] | None = None) -> DatasetSpec:
@@ -92,6 +93,9 @@ SCHEMA: dict[str, dict[str, DatasetSpec]] = {
         "buffer/scores": _opt("float32", ("B",), "the task score of each buffered sample"),
         "buffer/order": _opt("int64", ("B",), "arrival order of each buffered sample (larger is newer)"),
         "coordinates": _opt("float32", ("K",), "embed_opt.space captions: the trained w of c = start + w B"),
+        "history/loss": DatasetSpec("float32", ("E",), False, "Eq. 5's mean loss in each epoch, NaN in one that did "
+                                    "not train", nan_ok=True),
+        "incumbent": _opt("float32", ("W",), "embed_opt.accept paired: the trained c (or w) before its untested step"),
     },
     "design": {
         **_ROBOT,
@@ -192,10 +196,10 @@ def all_or_none() -> Iterator[Callable[[str | os.PathLike], Path]]:
             tmp.unlink(missing_ok=True)
 
 
-def _check_values(name: str, where: str, arr: np.ndarray) -> None:
+def _check_values(name: str, where: str, arr: np.ndarray, nan_ok: bool = False) -> None:
     if arr.size == 0:
         raise ArtifactError(f"{where}: dataset '{name}' is empty")
-    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr) | (nan_ok & np.isnan(arr))):
         raise ArtifactError(f"{where}: dataset '{name}' contains NaN or Inf")
 
 
@@ -235,7 +239,7 @@ def validate(kind: str, data: Mapping[str, np.ndarray], where: str) -> None:
                     f"{where}: dataset '{name}' axis {axis} has size {got}, expected "
                     f"{want if isinstance(want, int) else f'{want}={sizes[want]}'}"
                 )
-        _check_values(name, where, arr)
+        _check_values(name, where, arr, spec.nan_ok)
         if spec.bounds is not None and not (arr.min() > spec.bounds[0] and arr.max() <= spec.bounds[1]):
             low, high = spec.bounds
             raise ArtifactError(f"{where}: dataset '{name}' must lie in ({low:g}, {high:g}], holds "

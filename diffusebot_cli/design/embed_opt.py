@@ -61,7 +61,8 @@ from diffusebot_cli.prior.train import denoising_loss
 from diffusebot_cli.recipes import Recipe
 
 MODES = ("embedding", "finetune", "text")
-HISTORY_COLUMNS = ("mean_score", "max_score", "topk_mean_score", "failed", "loss", "wall_s")
+HISTORY_COLUMNS = ("mean_score", "max_score", "topk_mean_score", "failed", "loss", "paired_gain", "step_scale",
+                   "wall_s")
 
 
 def run_stream(task: str, condition: np.ndarray | None) -> int:
@@ -86,6 +87,8 @@ class EmbedOptState:
     history: dict[str, list[float]] = field(default_factory=lambda: {c: [] for c in HISTORY_COLUMNS})
     optimizer: dict[str, np.ndarray] = field(default_factory=dict)
     coordinates: np.ndarray | None = None  # w of c = c_start + w B (``embed_opt.space: captions``)
+    incumbent: np.ndarray | None = None  # ``accept: paired``: the trained tensor before its untested step
+    step_scale: float = 1.0  # ``accept: paired``: the learning rate's factor, halved at each undone step
 
 
 def adam_arrays(opt: torch.optim.Adam, params: list[torch.Tensor]) -> dict[str, np.ndarray]:
@@ -143,12 +146,17 @@ def optimise_embedding(
     if state.embedding.shape != (cond_dim,):
         raise DiffusebotError(f"embedding has shape {state.embedding.shape}, the prior expects ({cond_dim},)")
     schedule = Schedule.cosine()
-    condition, params = _condition(cfg, state, mode, prompt_embedding, cond_dim)
+    to_condition, params = _condition(cfg, state, mode, prompt_embedding, cond_dim)
+
+    def condition() -> torch.Tensor:
+        return to_condition(params[0] if params else None)
+
+    paired = cfg.accept == "paired" and mode == "embedding"
     for p in model.parameters():
         p.requires_grad_(mode == "finetune")
     if mode == "finetune":
         params = list(model.parameters())
-    lr = cfg.finetune_learning_rate if mode == "finetune" else cfg.learning_rate
+    lr = cfg.finetune_learning_rate if mode == "finetune" else cfg.learning_rate * state.step_scale
     opt = torch.optim.Adam(params, lr=lr) if params else None
     if opt is not None and mode == "embedding" and state.optimizer:
         load_adam_arrays(opt, params, state.optimizer)
@@ -156,6 +164,14 @@ def optimise_embedding(
         restore(opt)
 
     stream = run_stream(recipe.task, prompt_embedding)
+
+    def draw(c: torch.Tensor, epoch: int) -> np.ndarray:
+        # Algorithm 1: generate x0 ~ p(x0 | c) with classifier-free guidance (Eq. 3).
+        out = sample(model, c.detach(), n=cfg.samples_per_epoch, steps=recipe.prior.steps,
+                     method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
+                     generator=epoch_generator(seed, stream, epoch, 0), precision=recipe.prior.precision)
+        return out.x0.numpy().astype(np.float32)
+
     epochs_this_call = 0
     while state.epochs_done < cfg.epochs:
         if stop_after is not None and epochs_this_call >= stop_after:
@@ -163,27 +179,32 @@ def optimise_embedding(
         epoch = state.epochs_done
         started = time.perf_counter()
         model.eval()
-        # Algorithm 1: generate x0 ~ p(x0 | c) with classifier-free guidance (Eq. 3).
-        x0 = (
-            sample(
-                model,
-                condition().detach(),
-                n=cfg.samples_per_epoch,
-                steps=recipe.prior.steps,
-                method=recipe.prior.sampler,
-                guidance=recipe.prior.guidance_scale,
-                generator=epoch_generator(seed, stream, epoch, 0),
-                precision=recipe.prior.precision,
-            )
-            .x0.numpy()
-            .astype(np.float32)
-        )
+        tested = paired and state.incumbent is not None
+        x0 = draw(condition(), epoch)
+        if tested:
+            # the same x_T and sampler noise under the c the step came from: a paired test of the step
+            x0 = np.concatenate([x0, draw(to_condition(torch.from_numpy(state.incumbent)), epoch)])
         # Evaluate with physics-based simulation, then D <- Filter(D u {x0, l}).
         results = evaluate(list(x0), epoch)
         scores = np.array([r.score for r in results], np.float32)
+        gain = 0.0
+        if tested:
+            n = cfg.samples_per_epoch
+            gain = float(np.mean(scores[:n].astype(np.float64) - scores[n:]))
+            if not gain > 0:  # the step did not help on shared noise: undo it, and take the next at half the size
+                with torch.no_grad():
+                    params[0].copy_(torch.from_numpy(state.incumbent))
+                state.step_scale *= 0.5
+                for group in opt.param_groups:
+                    group["lr"] = cfg.learning_rate * state.step_scale
+            state.incumbent = None
         state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
         loss_value = float("nan")
-        if opt is not None and len(state.buffer) >= cfg.min_buffer_size:
+        # with accept paired the last epoch only tests: an untested step is not returned
+        trains = not paired or epoch < cfg.epochs - 1
+        if opt is not None and trains and len(state.buffer) >= cfg.min_buffer_size:
+            if paired:
+                state.incumbent = params[0].detach().numpy().astype(np.float32).copy()
             gen = epoch_generator(seed, stream, epoch, 1)
             if cfg.train_on == "advantage":
                 loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,
@@ -200,6 +221,8 @@ def optimise_embedding(
             "topk_mean_score": float(top.mean()),
             "failed": float(sum(r.failed for r in results)),
             "loss": loss_value,
+            "paired_gain": gain,
+            "step_scale": state.step_scale,
             "wall_s": time.perf_counter() - started,
         }
         for name in HISTORY_COLUMNS:
@@ -217,20 +240,22 @@ def optimise_embedding(
 
 def _condition(
     cfg, state: EmbedOptState, mode: str, prompt_embedding: np.ndarray | None, cond_dim: int
-) -> tuple[Callable[[], torch.Tensor], list[torch.Tensor]]:
-    """The condition c as a function of the trained tensors, and those tensors (none outside
+) -> tuple[Callable[[torch.Tensor | None], torch.Tensor], list[torch.Tensor]]:
+    """The condition c as a function of the trained tensor, and that tensor (none outside
     ``embedding`` mode): c itself, or with ``space: captions`` the coordinates w of
     c = c_start + w B."""
-    if mode != "embedding" or cfg.space == "full":
-        c = torch.tensor(state.embedding, requires_grad=(mode == "embedding"))
-        return (lambda: c), ([c] if mode == "embedding" else [])
+    if mode != "embedding":
+        fixed = torch.tensor(state.embedding)
+        return (lambda _: fixed), []
+    if cfg.space == "full":
+        return (lambda c: c), [torch.tensor(state.embedding, requires_grad=True)]
     basis = torch.from_numpy(load_basis(cfg.rank))
     if basis.shape[1] != cond_dim:
         raise DiffusebotError(f"the caption basis has {basis.shape[1]} dimensions, the prior's condition {cond_dim}")
     start = torch.zeros(cond_dim) if prompt_embedding is None else torch.from_numpy(np.asarray(prompt_embedding, np.float32))
     w = torch.tensor(np.zeros(cfg.rank, np.float32) if state.coordinates is None else state.coordinates,
                      requires_grad=True)
-    return (lambda: start + w @ basis), [w]
+    return (lambda coords: start + coords @ basis), [w]
 
 
 def _train(

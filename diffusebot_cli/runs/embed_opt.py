@@ -63,6 +63,8 @@ def save_state(
     data.update(state.optimizer)
     if state.coordinates is not None:
         data["coordinates"] = state.coordinates.astype(np.float32)
+    if state.incumbent is not None:
+        data["incumbent"] = state.incumbent.astype(np.float32)
     return write_artifact(
         path,
         "embedding",
@@ -74,6 +76,7 @@ def save_state(
             "mode": mode,
             "prompt": prompt,
             "epochs_done": state.epochs_done,
+            "step_scale": state.step_scale,
             "content_key": json.dumps(key_record(**parts)),
         },
     )
@@ -96,7 +99,7 @@ def load_state(path: Path, recipe: Recipe, *, mode: str) -> tuple[EmbedOptState,
     history = {c: d[f"history/{c}"].tolist() if f"history/{c}" in d else [] for c in HISTORY_COLUMNS}
     optimizer = {k: v for k, v in d.items() if k.startswith("optimizer/")}
     state = EmbedOptState(d["embedding"], buffer, int(art.attrs["epochs_done"]), history, optimizer,
-                          d.get("coordinates"))
+                          d.get("coordinates"), d.get("incumbent"), float(art.attrs.get("step_scale", 1.0)))
     return state, int(art.seed or 0)
 
 

@@ -236,3 +236,53 @@ def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, rule):
     assert gain[0] == 0  # the same first epoch: c starts at the null condition
     assert (gain[2:] > 0.05).all(), gain
     assert gain[-1] > gain[1]
+
+
+@pytest.mark.parametrize("later_sign", [1.0, -1.0])
+def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later_sign):
+    # accept paired, two epochs: epoch 0 scores the mean x of the samples (so Eq. 5's top-k step
+    # raises c_0) and trains; epoch 1 only tests that step, sampling the new c and the old one from
+    # the same noise. On the stand-in Gaussian prior a shift of c_0 moves every sample by the same
+    # amount, so the per-sample differences are all equal (shared noise). If epoch 1 scores mean x
+    # too, the step is kept; if it scores -mean x, the step is undone (c back at the null condition
+    # exactly) and the learning rate halved. Accepting on a loss, or never undoing, fails this.
+    from diffusebot_cli.design.buffer import Buffer
+    from diffusebot_cli.design.embed_opt import EmbedOptState, optimise_embedding
+    from diffusebot_cli.design.objective import EvalResult
+
+    recipe = load_recipe("crawling", "quick", SETTINGS + [
+        "embed_opt.epochs=2", "embed_opt.samples_per_epoch=4", "embed_opt.min_buffer_size=4", "embed_opt.top_k=2",
+        "embed_opt.train_iters_per_epoch=10", "embed_opt.learning_rate=0.1", "prior.steps=16",
+        "prior.guidance_scale=1.0", "embed_opt.accept=paired"])
+    seen = []
+
+    def evaluate(samples, epoch):
+        sign = 1.0 if epoch == 0 else later_sign
+        seen.append(np.array([s[:, 0].mean() for s in samples]))
+        return [EvalResult(score=float(sign * m), loss=float(-sign * m)) for m in seen[-1]]
+
+    state = optimise_embedding(recipe, EmbedOptState(np.zeros(384, np.float32), Buffer.empty(16)), evaluate,
+                               model=GaussianPrior(cond_dim=384), seed=3)
+    assert [len(s) for s in seen] == [4, 8]  # epoch 1: the step's 4 samples, then the old c's 4
+    shift = seen[1][:4] - seen[1][4:]
+    assert shift.min() > 0.05 and np.ptp(shift) < 1e-4, shift  # c_0 rose; the same noise under both
+    assert np.isnan(state.history["loss"][1])  # the last epoch only tests
+    if later_sign > 0:
+        assert state.step_scale == 1.0 and state.embedding[0] > 0.05
+        assert state.history["paired_gain"][1] == pytest.approx(shift.mean(), rel=1e-5)
+    else:
+        assert state.step_scale == 0.5 and not state.embedding.any()
+        assert state.history["paired_gain"][1] == pytest.approx(-shift.mean(), rel=1e-5)
+
+
+def test_a_paired_run_resumes_exactly(tmp_path):
+    # the untested step's origin and the halved learning rate are in the checkpoint
+    recipe = load_recipe("crawling", "quick", SETTINGS + ["embed_opt.accept=paired"])
+    full = run(tmp_path, "full", recipe=recipe)
+    assert len(full.buffer.order) and full.history["step_scale"][-1] <= 1.0
+    for stop in (1, 2):
+        run(tmp_path, f"killed{stop}", recipe=recipe, stop_after=stop)
+        resumed = run(tmp_path, f"killed{stop}", recipe=recipe, resume=True)
+        np.testing.assert_array_equal(resumed.embedding, full.embedding)
+        for column in ("mean_score", "paired_gain", "step_scale"):  # stored as float32
+            np.testing.assert_allclose(resumed.history[column], full.history[column], rtol=1e-6)
