@@ -213,8 +213,9 @@ class EmbedOptConfig:
     accept: str = _f(
         "none", "none (every Eq. 5 step is kept, as the paper) or paired (each trained c is sampled beside the c it "
         "came from on the same noise; it is kept only if it raised the mean score there, else it is undone and "
-        "the learning rate halved; docs/RESULTS.md)"
+        "the learning rate multiplied by accept_shrink; docs/RESULTS.md)"
     )
+    accept_shrink: float = _f(0.5, "accept paired: the learning rate's factor after each undone step (1 keeps it)")
     batch_size: int = _f(
         6, "batch size of the Eq. 5 objective (train_on advantage: draws of t and noise per step, each over all "
         "of the epoch's samples)"
@@ -490,6 +491,7 @@ def check_recipe(recipe: Recipe) -> None:
          "embed_opt.baseline fresh does not apply to train_on advantage, whose weights are already centred"),
         (recipe.embed_opt.space in ("full", "captions"), "embed_opt.space must be full or captions"),
         (recipe.embed_opt.accept in ("none", "paired"), "embed_opt.accept must be none or paired"),
+        (0 < recipe.embed_opt.accept_shrink <= 1, "embed_opt.accept_shrink must be in (0, 1]"),
         (1 <= recipe.embed_opt.rank <= 64, "embed_opt.rank must lie in [1, 64]"),
         (recipe.codesign.gradient_map in ("kernel", "fill", "both"), "codesign.gradient_map must be kernel, fill or both"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),

@@ -20,6 +20,15 @@ moved away from. On crawling with prior v2 it beat the null condition in none of
 captions' leading principal directions (:mod:`diffusebot_cli.prior.caption_space`), so c stays in
 the span of the conditions the prior was trained on.
 
+``embed_opt.accept: paired`` sizes the steps by evidence (not in the paper): each epoch after a
+step samples the new c and the c it came from with the same x_T and sampler noise, and keeps the
+step only if the new c's mean score is higher on those pairs; otherwise c goes back and the
+learning rate shrinks (``accept_shrink``). Both sets join D, so an epoch scores twice
+``samples_per_epoch``; the last epoch only tests, so the returned c is one that won its test (or
+the start). Random directions of
+a trained step's size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24 scores an
+epoch the paper's rule takes harmful steps as readily as useful ones.
+
 ``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
 log p(x0 | c) in c is zero (the score identity), so for a prior consistent with its sampler the
@@ -88,7 +97,7 @@ class EmbedOptState:
     optimizer: dict[str, np.ndarray] = field(default_factory=dict)
     coordinates: np.ndarray | None = None  # w of c = c_start + w B (``embed_opt.space: captions``)
     incumbent: np.ndarray | None = None  # ``accept: paired``: the trained tensor before its untested step
-    step_scale: float = 1.0  # ``accept: paired``: the learning rate's factor, halved at each undone step
+    step_scale: float = 1.0  # ``accept: paired``: the learning rate's factor, times accept_shrink per undone step
 
 
 def adam_arrays(opt: torch.optim.Adam, params: list[torch.Tensor]) -> dict[str, np.ndarray]:
@@ -191,10 +200,10 @@ def optimise_embedding(
         if tested:
             n = cfg.samples_per_epoch
             gain = float(np.mean(scores[:n].astype(np.float64) - scores[n:]))
-            if not gain > 0:  # the step did not help on shared noise: undo it, and take the next at half the size
+            if not gain > 0:  # the step did not help on shared noise: undo it, and take the next smaller
                 with torch.no_grad():
                     params[0].copy_(torch.from_numpy(state.incumbent))
-                state.step_scale *= 0.5
+                state.step_scale *= cfg.accept_shrink
                 for group in opt.param_groups:
                     group["lr"] = cfg.learning_rate * state.step_scale
             state.incumbent = None

@@ -245,7 +245,7 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     # the same noise. On the stand-in Gaussian prior a shift of c_0 moves every sample by the same
     # amount, so the per-sample differences are all equal (shared noise). If epoch 1 scores mean x
     # too, the step is kept; if it scores -mean x, the step is undone (c back at the null condition
-    # exactly) and the learning rate halved. Accepting on a loss, or never undoing, fails this.
+    # exactly) and the learning rate shrunk by accept_shrink. Accepting on a loss, or never undoing, fails this.
     from diffusebot_cli.design.buffer import Buffer
     from diffusebot_cli.design.embed_opt import EmbedOptState, optimise_embedding
     from diffusebot_cli.design.objective import EvalResult
@@ -253,7 +253,7 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     recipe = load_recipe("crawling", "quick", SETTINGS + [
         "embed_opt.epochs=2", "embed_opt.samples_per_epoch=4", "embed_opt.min_buffer_size=4", "embed_opt.top_k=2",
         "embed_opt.train_iters_per_epoch=10", "embed_opt.learning_rate=0.1", "prior.steps=16",
-        "prior.guidance_scale=1.0", "embed_opt.accept=paired"])
+        "prior.guidance_scale=1.0", "embed_opt.accept=paired", "embed_opt.accept_shrink=0.25"])
     seen = []
 
     def evaluate(samples, epoch):
@@ -271,7 +271,7 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
         assert state.step_scale == 1.0 and state.embedding[0] > 0.05
         assert state.history["paired_gain"][1] == pytest.approx(shift.mean(), rel=1e-5)
     else:
-        assert state.step_scale == 0.5 and not state.embedding.any()
+        assert state.step_scale == 0.25 and not state.embedding.any()
         assert state.history["paired_gain"][1] == pytest.approx(-shift.mean(), rel=1e-5)
 
 
