@@ -216,6 +216,10 @@ class EmbedOptConfig:
         "the learning rate multiplied by accept_shrink; docs/RESULTS.md)"
     )
     accept_shrink: float = _f(0.5, "accept paired: the learning rate's factor after each undone step (1 keeps it)")
+    accept_margin: float = _f(
+        0.0, "accept paired: a step is kept if its mean gain exceeds this many standard errors of the paired "
+        "differences (0: any gain)"
+    )
     batch_size: int = _f(
         6, "batch size of the Eq. 5 objective (train_on advantage: draws of t and noise per step, each over all "
         "of the epoch's samples)"
@@ -492,6 +496,7 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.embed_opt.space in ("full", "captions"), "embed_opt.space must be full or captions"),
         (recipe.embed_opt.accept in ("none", "paired"), "embed_opt.accept must be none or paired"),
         (0 < recipe.embed_opt.accept_shrink <= 1, "embed_opt.accept_shrink must be in (0, 1]"),
+        (recipe.embed_opt.accept_margin >= 0, "embed_opt.accept_margin must be >= 0"),
         (1 <= recipe.embed_opt.rank <= 64, "embed_opt.rank must lie in [1, 64]"),
         (recipe.codesign.gradient_map in ("kernel", "fill", "both"), "codesign.gradient_map must be kernel, fill or both"),
         (recipe.codesign.mcmc_steps >= 0, "codesign.mcmc_steps (K) must not be negative"),

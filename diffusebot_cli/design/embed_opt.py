@@ -22,7 +22,8 @@ the span of the conditions the prior was trained on.
 
 ``embed_opt.accept: paired`` sizes the steps by evidence (not in the paper): each epoch after a
 step samples the new c and the c it came from with the same x_T and sampler noise, and keeps the
-step only if the new c's mean score is higher on those pairs; otherwise c goes back and the
+step only if the new c's mean score is higher on those pairs (by ``accept_margin`` standard errors
+of the differences); otherwise c goes back and the
 learning rate shrinks (``accept_shrink``). Both sets join D, so an epoch scores twice
 ``samples_per_epoch``; the last epoch only tests, so the returned c is one that won its test (or
 the start). Random directions of
@@ -199,8 +200,10 @@ def optimise_embedding(
         gain = 0.0
         if tested:
             n = cfg.samples_per_epoch
-            gain = float(np.mean(scores[:n].astype(np.float64) - scores[n:]))
-            if not gain > 0:  # the step did not help on shared noise: undo it, and take the next smaller
+            diff = scores[:n].astype(np.float64) - scores[n:]
+            gain = float(diff.mean())
+            margin = cfg.accept_margin * (diff.std(ddof=1) / np.sqrt(n) if n > 1 else 0.0)
+            if not gain > margin:  # the step did not help on shared noise: undo it, and take the next smaller
                 with torch.no_grad():
                     params[0].copy_(torch.from_numpy(state.incumbent))
                 state.step_scale *= cfg.accept_shrink

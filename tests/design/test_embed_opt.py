@@ -238,14 +238,15 @@ def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, rule):
     assert gain[-1] > gain[1]
 
 
-@pytest.mark.parametrize("later_sign", [1.0, -1.0])
-def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later_sign):
+@pytest.mark.parametrize("later_sign,margin", [(1.0, 0.0), (-1.0, 0.0), (1.0, 1e9)])
+def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later_sign, margin):
     # accept paired, two epochs: epoch 0 scores the mean x of the samples (so Eq. 5's top-k step
     # raises c_0) and trains; epoch 1 only tests that step, sampling the new c and the old one from
     # the same noise. On the stand-in Gaussian prior a shift of c_0 moves every sample by the same
     # amount, so the per-sample differences are all equal (shared noise). If epoch 1 scores mean x
     # too, the step is kept; if it scores -mean x, the step is undone (c back at the null condition
-    # exactly) and the learning rate shrunk by accept_shrink. Accepting on a loss, or never undoing, fails this.
+    # exactly) and the learning rate shrunk by accept_shrink. So is a gain below a margin of 1e9
+    # standard errors of the (nearly equal) differences. Accepting on a loss, or never undoing, fails this.
     from diffusebot_cli.design.buffer import Buffer
     from diffusebot_cli.design.embed_opt import EmbedOptState, optimise_embedding
     from diffusebot_cli.design.objective import EvalResult
@@ -253,7 +254,8 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     recipe = load_recipe("crawling", "quick", SETTINGS + [
         "embed_opt.epochs=2", "embed_opt.samples_per_epoch=4", "embed_opt.min_buffer_size=4", "embed_opt.top_k=2",
         "embed_opt.train_iters_per_epoch=10", "embed_opt.learning_rate=0.1", "prior.steps=16",
-        "prior.guidance_scale=1.0", "embed_opt.accept=paired", "embed_opt.accept_shrink=0.25"])
+        "prior.guidance_scale=1.0", "embed_opt.accept=paired", "embed_opt.accept_shrink=0.25",
+        f"embed_opt.accept_margin={margin}"])
     seen = []
 
     def evaluate(samples, epoch):
@@ -267,12 +269,12 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     shift = seen[1][:4] - seen[1][4:]
     assert shift.min() > 0.05 and np.ptp(shift) < 1e-4, shift  # c_0 rose; the same noise under both
     assert np.isnan(state.history["loss"][1])  # the last epoch only tests
-    if later_sign > 0:
+    if later_sign > 0 and margin == 0:
         assert state.step_scale == 1.0 and state.embedding[0] > 0.05
         assert state.history["paired_gain"][1] == pytest.approx(shift.mean(), rel=1e-5)
     else:
         assert state.step_scale == 0.25 and not state.embedding.any()
-        assert state.history["paired_gain"][1] == pytest.approx(-shift.mean(), rel=1e-5)
+        assert state.history["paired_gain"][1] == pytest.approx(later_sign * shift.mean(), rel=1e-5)
 
 
 def test_a_paired_run_resumes_exactly(tmp_path):
