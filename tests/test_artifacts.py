@@ -12,7 +12,7 @@ from diffusebot_cli.errors import ArtifactError
 
 from .conftest import REPO
 
-SIZES = {"S": 2, "P": 64, "N": 50, "T": 5, "A": 4, "D": 16, "B": 3, "V": 8, "F": 12, "H": 7, "K": 4}
+SIZES = {"S": 2, "P": 64, "N": 50, "T": 5, "A": 4, "D": 16, "B": 3, "V": 8, "F": 12, "H": 7, "K": 4, "E": 6, "W": 5}
 
 
 def example_data(kind: str, required_only: bool = False) -> dict[str, np.ndarray]:
@@ -150,3 +150,15 @@ def test_ply_refuses_empty_and_truncated(tmp_path):
 
 def test_docs_match_schema():
     assert (REPO / "docs" / "artifacts.md").read_text() == schema_markdown()
+
+
+def test_an_epoch_without_training_is_a_nan_loss_and_nothing_else_may_be_nan(tmp_path):
+    data = example_data("embedding")
+    data["history/loss"][0] = np.nan
+    write_artifact(tmp_path / "ok.h5", "embedding", data)
+    assert np.isnan(read_artifact(tmp_path / "ok.h5", "embedding").data["history/loss"][0])
+    for name, value in (("history/loss", np.inf), ("embedding", np.nan)):
+        bad = example_data("embedding")
+        bad[name][0] = value
+        with pytest.raises(ArtifactError, match="NaN or Inf"):
+            write_artifact(tmp_path / "bad.h5", "embedding", bad)
