@@ -2,14 +2,14 @@
 
 Usage: python benchmarks/condition_sensitivity.py [--task crawling] [--n 12] [--radii 0.05,0.5,5]
            [--direction-from EO.json --run 0] [--profile standard] [--set key=value ...] [--workers 1]
-           [-o sensitivity.json]
+           [--chamfer-only] [-o sensitivity.json]
 For each radius r: the n seeded samples (seeds 0..n-1, the same x_T and sampler noise) at c = r u
 and at the null condition, u a unit direction (an EO run's final c from an ``eo_vs_null.py`` file,
 or a fixed random direction). Prints per radius the Chamfer distance of each seed's sample to its
 null-condition sample, as a share of the median distance between two different seeds' null samples
 (0: the same shape, 1: as different as two unrelated samples), and the correlation of the seeds'
 scores with their null scores (1: the step keeps each seed's score, 0: it re-rolls them), with
-the paired score difference. Embedding optimisation's paired test can only resolve a step whose
+the paired score difference (``--chamfer-only``: no scores). Embedding optimisation's paired test can only resolve a step whose
 scores stay correlated with its origin's.
 """
 
@@ -39,6 +39,7 @@ def main() -> None:
     parser.add_argument("--profile", default="standard")
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("--workers", type=int, default=1)
+    parser.add_argument("--chamfer-only", action="store_true", help="measure the samples only, score nothing")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -63,6 +64,8 @@ def main() -> None:
         ])
 
     def scores(points: torch.Tensor) -> list[float]:
+        if args.chamfer_only:
+            return []
         results = evaluate_all(evaluator_factory(recipe), list(points.numpy()), workers=args.workers,
                                description=f"{args.task}: scoring samples")
         return [r.score for r in results]
@@ -78,13 +81,15 @@ def main() -> None:
         points = samples(r * u)
         moved = torch.diagonal(chamfer_matrix(points, null_points)).numpy() / unrelated
         moved_scores = scores(points)
-        diff = paired(moved_scores, null)
-        corr = float(np.corrcoef(moved_scores, null)[0, 1])
-        result["radii"][str(r)] = {"chamfer_share": moved.tolist(), "scores": moved_scores, "corr": corr,
-                                   "vs_null": diff}
-        print(f"|c| = {r:g}: Chamfer to the null sample {np.median(moved):.3f} of two unrelated samples' (median; "
-              f"max {moved.max():.3f}); score correlation with null {corr:+.2f}; c - null {describe(diff)}",
-              flush=True)
+        line = (f"|c| = {r:g}: Chamfer to the null sample {np.median(moved):.3f} of two unrelated samples' (median; "
+                f"min {moved.min():.3f}, max {moved.max():.3f})")
+        result["radii"][str(r)] = {"chamfer_share": moved.tolist(), "scores": moved_scores}
+        if moved_scores:
+            diff = paired(moved_scores, null)
+            corr = float(np.corrcoef(moved_scores, null)[0, 1])
+            result["radii"][str(r)].update(corr=corr, vs_null=diff)
+            line += f"; score correlation with null {corr:+.2f}; c - null {describe(diff)}"
+        print(line, flush=True)
         if args.output:
             args.output.write_text(json.dumps(result, indent=1))
 
