@@ -157,9 +157,10 @@ def optimise_embedding(
         raise DiffusebotError(f"embedding has shape {state.embedding.shape}, the prior expects ({cond_dim},)")
     schedule = Schedule.cosine()
     to_condition, params = _condition(cfg, state, mode, prompt_embedding, cond_dim)
+    trained = params[0] if params else None  # c, or w with space captions; None outside embedding mode
 
     def condition() -> torch.Tensor:
-        return to_condition(params[0] if params else None)
+        return to_condition(trained)
 
     paired = cfg.accept == "paired" and mode == "embedding"
     for p in model.parameters():
@@ -205,7 +206,7 @@ def optimise_embedding(
             margin = cfg.accept_margin * (diff.std(ddof=1) / np.sqrt(n) if n > 1 else 0.0)
             if not gain > margin:  # the step did not help on shared noise: undo it, and take the next smaller
                 with torch.no_grad():
-                    params[0].copy_(torch.from_numpy(state.incumbent))
+                    trained.copy_(torch.from_numpy(state.incumbent))
                 state.step_scale *= cfg.accept_shrink
                 for group in opt.param_groups:
                     group["lr"] = cfg.learning_rate * state.step_scale
@@ -216,7 +217,7 @@ def optimise_embedding(
         trains = not paired or epoch < cfg.epochs - 1
         if opt is not None and trains and len(state.buffer) >= cfg.min_buffer_size:
             if paired:
-                state.incumbent = params[0].detach().numpy().astype(np.float32).copy()
+                state.incumbent = trained.detach().numpy().astype(np.float32).copy()
             gen = epoch_generator(seed, stream, epoch, 1)
             if cfg.train_on == "advantage":
                 loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,
@@ -241,7 +242,7 @@ def optimise_embedding(
             state.history[name].append(row[name])
         state.embedding = condition().detach().numpy().astype(np.float32)
         if cfg.space == "captions" and mode == "embedding":
-            state.coordinates = params[0].detach().numpy().astype(np.float32)
+            state.coordinates = trained.detach().numpy().astype(np.float32)
         state.optimizer = adam_arrays(opt, params) if opt is not None and mode == "embedding" else {}
         state.epochs_done += 1
         epochs_this_call += 1
