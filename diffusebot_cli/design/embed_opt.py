@@ -23,12 +23,11 @@ the span of the conditions the prior was trained on.
 ``embed_opt.accept: paired`` sizes the steps by evidence (not in the paper): each epoch after a
 step samples the new c and the c it came from with the same x_T and sampler noise, and keeps the
 step only if the new c's mean score is higher on those pairs (by ``accept_margin`` standard errors
-of the differences); otherwise c goes back and the
-learning rate shrinks (``accept_shrink``). Both sets join D, so an epoch scores twice
-``samples_per_epoch``; the last epoch only tests, so the returned c is one that won its test (or
-the start). Random directions of
-a trained step's size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24 scores an
-epoch the paper's rule takes harmful steps as readily as useful ones.
+of the differences); otherwise c goes back and the learning rate shrinks (``accept_shrink``).
+Both sets join D, so an epoch scores twice ``samples_per_epoch``; the last epoch only tests, so
+the returned c is one that won its test (or the start). Random directions of a trained step's
+size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24 scores an epoch the
+paper's rule takes harmful steps as readily as useful ones.
 
 ``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
