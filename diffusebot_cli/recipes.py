@@ -169,6 +169,10 @@ class RobotizeConfig:
     inside_weight: float = _f(0.1, "w(v) for target points inside the mesh (1 outside)")
     kernel_alpha: float = _f(20.0, "alpha of the Gaussian kernel gradient map")
     normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
+    normals: str = _f(
+        "pca", "the normal estimator tried first: pca (spanning-tree oriented), signed_pca (centroid-signed, smooth in "
+        "the points) or centroid; the others follow when the rebuilt solid leaks, is a speck or overshoots"
+    )
     dpsr_sigma: float = _f(2.0, "DPSR Gaussian smoothing width, grid cells (SAP's sig)")
     outlier_z: float = _f(
         15.0, "points whose mean k-NN distance has a robust z-score above this are strays, left out (0: keep all)"
@@ -482,6 +486,7 @@ def check_recipe(recipe: Recipe) -> None:
         ),
         (recipe.sim.dtype in ("float32", "float64"), "sim.dtype must be float32 or float64"),
         (recipe.sim.arch in ("auto", "cpu", "cuda"), "sim.arch must be auto, cpu or cuda"),
+        (recipe.robotize.normals in ("pca", "signed_pca", "centroid"), "robotize.normals must be pca, signed_pca or centroid"),
         (recipe.prior.sampler in ("ddpm", "ddim"), "prior.sampler must be ddpm or ddim"),
         (recipe.prior.steps > 0, "prior.steps must be positive"),
         (recipe.prior.precision in ("bf16", "fp32"), "prior.precision must be bf16 or fp32"),

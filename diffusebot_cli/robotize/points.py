@@ -54,7 +54,7 @@ def robotize_points(
     *,
     where: str = "point cloud",
     progress=None,
-    normals: str = "pca",
+    normals: str | None = None,
 ) -> Robot:
     """Turn a surface point cloud into a robot for the recipe's task.
 
@@ -65,8 +65,9 @@ def robotize_points(
         ``sim`` (particle spacing, stiffness).
     where : names the input in error messages.
     progress : optional callable advanced once per SAP iteration.
-    normals : the normal estimator tried first, one of :data:`NORMALS`; the others follow in their
-        order when the reconstructed field leaks. The robot records the one used.
+    normals : the normal estimator tried first, one of :data:`NORMALS` (default: the recipe's
+        ``robotize.normals``); the others follow in their order when the reconstructed field leaks.
+        The robot records the one used.
 
     Returns
     -------
@@ -106,6 +107,7 @@ def robotize_points(
         # of the grid: neighbourhood-centroid normals orient such a blob outward
         "centroid": lambda: centroid_normals(local, 2 * cfg.normal_neighbours),
     }
+    normals = normals or cfg.normals
     tried = (normals,) + tuple(n for n in NORMALS if n != normals)
     spacing = particle_spacing(recipe)
     result, used = None, ""
@@ -202,7 +204,7 @@ class RunRobotizer:
 
     def __init__(self, recipe: Recipe, where: str = "sample"):
         self.recipe, self.where = recipe, where
-        self.normals = "pca"
+        self.normals = recipe.robotize.normals
         self.previous: Robot | None = None
 
     def __call__(self, points: np.ndarray) -> Robot:

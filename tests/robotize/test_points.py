@@ -193,6 +193,17 @@ def test_run_robotizer_carries_each_robots_labels_to_the_next():
     assert run.normals == second.normal_estimator == first.normal_estimator
 
 
+@pytest.mark.parametrize("normals", ["pca", "signed_pca"])
+def test_the_recipes_normal_estimator_is_tried_first(normals):
+    # both close the box's field: the robot uses the recipe's, in a single robot and in a run
+    from diffusebot_cli.robotize.points import RunRobotizer
+
+    recipe = load_recipe("crawling", overrides=[f"robotize.normals={normals}"])
+    cloud = noisy_sample(SHAPES["box"], seed=0)
+    assert robotize_points(cloud, recipe).normal_estimator == normals
+    assert RunRobotizer(recipe)(cloud).normal_estimator == normals
+
+
 def test_run_robotizer_reclusters_when_a_carried_group_would_vanish():
     from diffusebot_cli.robotize.points import RunRobotizer
 
