@@ -17,6 +17,11 @@ compared run seed by run seed).
 directions' per-seed mean against null, and each of E's runs against that mean (is the direction
 the optimiser chose better than a random one of its size?). ``--placebo-prefix P`` averages R's
 conditions whose names start with P instead (a prompt's name: E against that prompt).
+
+``python benchmarks/eo_vs_null.py --pool A.json B.json ...`` runs nothing: for every task, all
+runs of the files (whose null rows must be equal) pooled, two ways: the runs' EO - null means
+against zero (runs as the units, on these n samples), and per sample the runs' mean score - null
+(samples as the units, generalising over seeds).
 """
 
 import argparse
@@ -59,6 +64,19 @@ def placebo(random_path: Path, eo_path: Path, prefix: str = "random") -> None:
         print(f"run seed {seed} - mean of '{prefix}*' {describe(paired(eo['runs'][seed]['scores'], mean))}")
 
 
+def pool(paths: list[Path]) -> None:
+    files = [json.loads(p.read_text())["tasks"] for p in paths]
+    for task in sorted(set.intersection(*(set(f) for f in files))):
+        if any(f[task]["null"] != files[0][task]["null"] for f in files):
+            print(f"{task}: the files' null rows differ, so their samples are not paired")
+            continue
+        runs = [run for f in files for run in f[task]["runs"].values()]
+        means = [run["vs_null"]["mean_diff"] for run in runs]
+        print(f"{task}, {len(runs)} runs: run means against 0 {describe(paired(means, np.zeros(len(means))))}")
+        per_sample = np.mean([run["scores"] for run in runs], axis=0)
+        print(f"{task}: per sample, the runs' mean - null {describe(paired(per_sample, files[0][task]['null']))}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--tasks", default="crawling,landing")
@@ -72,7 +90,11 @@ def main() -> None:
     parser.add_argument("--placebo", nargs=2, type=Path, metavar=("RANDOM", "EO"),
                         help="print each EO run - the per-seed mean of prompt_conditions.py --random's directions")
     parser.add_argument("--placebo-prefix", default="random", help="--placebo averages the conditions named so")
+    parser.add_argument("--pool", nargs="+", type=Path, metavar="EO", help="pool the runs of files with one null row")
     args = parser.parse_args()
+    if args.pool:
+        pool(args.pool)
+        return
     if args.compare:
         compare(*args.compare)
         return
