@@ -171,7 +171,8 @@ class RobotizeConfig:
     normal_neighbours: int = _f(16, "k nearest neighbours for PCA normals")
     normals: str = _f(
         "pca", "the normal estimator tried first: pca (spanning-tree oriented), signed_pca (centroid-signed, smooth in "
-        "the points) or centroid; the others follow when the rebuilt solid leaks, is a speck or overshoots"
+        "the points), centroid, or local_pca (PCA normals signed point by point by signed_pca); pca, signed_pca and "
+        "centroid follow when the rebuilt solid leaks, is a speck or overshoots"
     )
     dpsr_sigma: float = _f(2.0, "DPSR Gaussian smoothing width, grid cells (SAP's sig)")
     outlier_z: float = _f(
@@ -486,7 +487,8 @@ def check_recipe(recipe: Recipe) -> None:
         ),
         (recipe.sim.dtype in ("float32", "float64"), "sim.dtype must be float32 or float64"),
         (recipe.sim.arch in ("auto", "cpu", "cuda"), "sim.arch must be auto, cpu or cuda"),
-        (recipe.robotize.normals in ("pca", "signed_pca", "centroid"), "robotize.normals must be pca, signed_pca or centroid"),
+        (recipe.robotize.normals in ("pca", "signed_pca", "centroid", "local_pca"),
+         "robotize.normals must be pca, signed_pca, centroid or local_pca"),
         (recipe.prior.sampler in ("ddpm", "ddim"), "prior.sampler must be ddpm or ddim"),
         (recipe.prior.steps > 0, "prior.steps must be positive"),
         (recipe.prior.precision in ("bf16", "fp32"), "prior.precision must be bf16 or fp32"),

@@ -112,6 +112,21 @@ def signed_pca_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
     return projected / max(np.linalg.norm(projected, axis=1).mean(), 1e-300)
 
 
+def locally_signed_pca_normals(points: np.ndarray, k: int = 16) -> np.ndarray:
+    """Unit PCA normals (:func:`pca_normals`), each signed to agree with its own
+    :func:`signed_pca_normals` vector instead of by a spanning-tree walk.
+
+    The walk decides each sign from its parent's, so one near-tie on the tree flips a whole
+    subtree: under a condition step that moved a crawling sample by 0.07% of its size, it flipped
+    24 of 512 normals and halved the robot (docs/RESULTS.md). Here each sign is decided at its
+    point, so a near-tie flips one normal; the normals keep PCA's unit length, which
+    :func:`signed_pca_normals` gives up (its solids are thinner).
+    """
+    normals, _ = pca_normals(points, k)
+    sign = np.sign(np.einsum("ij,ij->i", normals, signed_pca_normals(points, k)))
+    return normals * np.where(sign == 0, 1.0, sign)[:, None]
+
+
 def stray_mask(points: np.ndarray, k: int, z_max: float) -> np.ndarray:
     """Points far from the rest: the mean distance to their k nearest neighbours has a robust
     z-score (median and MAD over the cloud) above ``z_max``. Diffusion samples carry such strays

@@ -19,7 +19,13 @@ import trimesh
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import Recipe
 from diffusebot_cli.robotize.dpsr import interpolate
-from diffusebot_cli.robotize.normals import centroid_normals, estimate_normals, signed_pca_normals, stray_mask
+from diffusebot_cli.robotize.normals import (
+    centroid_normals,
+    estimate_normals,
+    locally_signed_pca_normals,
+    signed_pca_normals,
+    stray_mask,
+)
 from diffusebot_cli.robotize.primitives import fit_to_workspace
 from diffusebot_cli.robotize.robot import Robot, SurfaceFit, build_robot, particle_spacing
 from diffusebot_cli.robotize.sap import ReconstructionError, shape_as_points
@@ -45,7 +51,9 @@ def check_points(points: np.ndarray, where: str) -> np.ndarray:
     return points
 
 
-NORMALS = ("pca", "signed_pca", "centroid")
+# the fallback chain, in order; ``local_pca`` is tried only when the recipe names it first
+FALLBACKS = ("pca", "signed_pca", "centroid")
+NORMALS = FALLBACKS + ("local_pca",)
 
 
 def robotize_points(
@@ -66,7 +74,8 @@ def robotize_points(
     where : names the input in error messages.
     progress : optional callable advanced once per SAP iteration.
     normals : the normal estimator tried first, one of :data:`NORMALS` (default: the recipe's
-        ``robotize.normals``); the others follow in their order when the reconstructed field leaks.
+        ``robotize.normals``); the others of :data:`FALLBACKS` follow in their order when the
+        reconstructed field leaks.
         The robot records the one used.
 
     Returns
@@ -106,9 +115,11 @@ def robotize_points(
         # for a blurred, volume-filling sample, where PCA normals disagree and the field leaks out
         # of the grid: neighbourhood-centroid normals orient such a blob outward
         "centroid": lambda: centroid_normals(local, 2 * cfg.normal_neighbours),
+        # PCA normals signed point by point: no walk whose one flip turns a whole patch
+        "local_pca": lambda: locally_signed_pca_normals(local, cfg.normal_neighbours),
     }
     normals = normals or cfg.normals
-    tried = (normals,) + tuple(n for n in NORMALS if n != normals)
+    tried = (normals,) + tuple(n for n in FALLBACKS if n != normals)
     spacing = particle_spacing(recipe)
     result, used = None, ""
     for name in tried:

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from diffusebot_cli.robotize.normals import signed_pca_normals
+from diffusebot_cli.robotize.normals import locally_signed_pca_normals, signed_pca_normals
 
 
 def _thin_leg(n=600, radius=0.01, length=0.5, seed=0):
@@ -42,3 +42,14 @@ def test_coincident_points_give_finite_signed_normals_without_overflow():
         warnings.simplefilter("error")
         normals = signed_pca_normals(points)
     assert np.isfinite(normals).all()
+
+
+def test_locally_signed_pca_normals_are_unit_and_point_out_of_a_sphere_and_a_thin_leg():
+    rng = np.random.default_rng(0)
+    sphere = rng.normal(size=(800, 3))
+    sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
+    normals = locally_signed_pca_normals(sphere, 16)
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-9)
+    assert np.einsum("ij,ij->i", normals, sphere).min() > 0.9
+    points, radial = _thin_leg()
+    assert np.mean(np.einsum("ij,ij->i", locally_signed_pca_normals(points, 16), radial) > 0) > 0.97

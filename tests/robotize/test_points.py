@@ -193,7 +193,7 @@ def test_run_robotizer_carries_each_robots_labels_to_the_next():
     assert run.normals == second.normal_estimator == first.normal_estimator
 
 
-@pytest.mark.parametrize("normals", ["pca", "signed_pca"])
+@pytest.mark.parametrize("normals", ["pca", "signed_pca", "local_pca"])
 def test_the_recipes_normal_estimator_is_tried_first(normals):
     # both close the box's field: the robot uses the recipe's, in a single robot and in a run
     from diffusebot_cli.robotize.points import RunRobotizer
@@ -236,4 +236,4 @@ def test_a_speck_of_its_sample_is_refused_after_every_normal_estimator(monkeypat
     cloud = rng.normal(size=(512, 3))
     with pytest.raises(DiffusebotError, match=r"fills 0\.\d+% of the workspace \(need 0\.2%\)") as err:
         robotize_points(cloud / np.linalg.norm(cloud, axis=1, keepdims=True), load_recipe("crawling"))
-    assert len(shapes) == len(points_module.NORMALS) and "\n" not in str(err.value)
+    assert len(shapes) == len(points_module.FALLBACKS) and "\n" not in str(err.value)
