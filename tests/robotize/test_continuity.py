@@ -90,15 +90,17 @@ def test_a_particle_joining_at_zero_fill_changes_neither_placement_nor_score():
 MOVING = 0.005
 
 
+@pytest.mark.parametrize("normals", ["pca", "local_pca"])
 @pytest.mark.parametrize("task", ["crawling", "hurdling"])
-def test_noise_of_1e4_barely_changes_labels_and_score(task):
+def test_noise_of_1e4_barely_changes_labels_and_score(task, normals):
     """The loops issue's done-when: 1e-4 of the body's size in Gaussian noise on a sample changes
     < 2% of the actuator labels and the score by < 5%, on four seeds of the shipped embedding
     (the first four, from seed 0, whose robot moves: |score| >= MOVING); on every seed tried,
-    the labels and the filled volume (< 1%) barely change."""
+    the labels and the filled volume (< 1%) barely change. With the default normals and with
+    ``local_pca``."""
     torch.set_num_threads(1)
     model, _ = load_prior()
-    recipe = load_recipe(task, "quick")
+    recipe = load_recipe(task, "quick", [f"robotize.normals={normals}"])
     cond = torch.from_numpy(np.load(task_embedding_path(task)))
     scored = []
     for seed in range(8):
