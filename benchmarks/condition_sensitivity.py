@@ -29,6 +29,19 @@ from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.evaluate import evaluate_all
 
 
+def random_direction(dim: int) -> np.ndarray:
+    """The fixed random unit direction of c (numpy seed 0) that the sensitivity runs step along."""
+    u = np.random.default_rng(0).standard_normal(dim)
+    return (u / np.linalg.norm(u)).astype(np.float32)
+
+
+def seeded_sample(model, recipe, c: np.ndarray, seed: int) -> torch.Tensor:
+    """Seed ``seed``'s sample at condition ``c`` (batch of one: its x_T and noise whatever else is drawn)."""
+    return sample(model, torch.from_numpy(c), n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
+                  guidance=recipe.prior.guidance_scale, generator=torch.Generator().manual_seed(seed),
+                  precision=recipe.prior.precision).x0[0].float()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--task", default="crawling")
@@ -49,19 +62,14 @@ def main() -> None:
     dim = model.config.cond_dim
     if args.direction_from:
         u = np.asarray(json.loads(args.direction_from.read_text())["tasks"][args.task]["runs"][args.run]["embedding"])
+        u = (u / np.linalg.norm(u)).astype(np.float32)
         source = f"{args.direction_from} run {args.run}"
     else:
-        u = np.random.default_rng(0).standard_normal(dim)
+        u = random_direction(dim)
         source = "random (numpy seed 0)"
-    u = (u / np.linalg.norm(u)).astype(np.float32)
 
     def samples(c: np.ndarray) -> torch.Tensor:
-        return torch.stack([
-            sample(model, torch.from_numpy(c), n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
-                   guidance=recipe.prior.guidance_scale, generator=torch.Generator().manual_seed(i),
-                   precision=recipe.prior.precision).x0[0].float()
-            for i in range(args.n)
-        ])
+        return torch.stack([seeded_sample(model, recipe, c, i) for i in range(args.n)])
 
     def scores(points: torch.Tensor) -> list[float]:
         if args.chamfer_only:

@@ -4,7 +4,7 @@ Usage: python benchmarks/paired_test_carryover.py [--task crawling] EO.json [EO.
 For every run of the given ``eo_vs_null.py`` files: the sum of the paired gains of the tests the run
 kept (a test is kept when the step scale did not shrink after it, so runs with
 ``accept_shrink=1`` cannot be read and are refused) against the run's final c minus null on the
-evaluation seeds. Prints both means, their paired difference with a 95% t interval and p, and the
+evaluation seeds. Prints both means, their paired difference (:func:`~diffusebot_cli.design.stats.paired`), and the
 Pearson and Spearman correlations over the runs.
 """
 
@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 from scipy import stats
+
+from diffusebot_cli.design.stats import describe, paired
 
 
 def main() -> None:
@@ -31,14 +33,11 @@ def main() -> None:
             kept.append(sum(gain[e] for e in range(1, len(scale)) if scale[e] == scale[e - 1]))
             evaluated.append(run["vs_null"]["mean_diff"])
     x, y = np.array(kept), np.array(evaluated)
-    d = y - x
-    half = stats.t.ppf(0.975, len(d) - 1) * d.std(ddof=1) / np.sqrt(len(d))
     print(f"{len(x)} runs: kept tests' gains {x.mean():+.4f} on average, evaluation - null {y.mean():+.4f}")
-    print(f"evaluation - kept {d.mean():+.4f} [{d.mean() - half:+.4f}, {d.mean() + half:+.4f}], "
-          f"p_t {stats.ttest_1samp(d, 0).pvalue:.2g}")
+    print(f"evaluation - kept {describe(paired(y, x))}")
     slope, intercept = np.polyfit(x, y, 1)
-    print(f"Pearson {stats.pearsonr(x, y)[0]:+.2f} (p {stats.pearsonr(x, y)[1]:.2g}), "
-          f"Spearman {stats.spearmanr(x, y)[0]:+.2f} (p {stats.spearmanr(x, y)[1]:.2g}); "
+    pearson, spearman = stats.pearsonr(x, y), stats.spearmanr(x, y)
+    print(f"Pearson {pearson[0]:+.2f} (p {pearson[1]:.2g}), Spearman {spearman[0]:+.2f} (p {spearman[1]:.2g}); "
           f"evaluation = {slope:.2f} kept {intercept:+.4f}")
 
 

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from condition_sensitivity import random_direction, seeded_sample  # this folder: run as a script
 
 from diffusebot_cli.design.objective import robot_spec
-from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.points import robotize_points
@@ -40,15 +40,12 @@ def main() -> None:
 
     recipe = load_recipe(args.task, args.profile, args.sets)
     model, _ = load_prior(recipe.prior.weights or None)
-    u = np.random.default_rng(0).standard_normal(model.config.cond_dim)
-    u = (u / np.linalg.norm(u)).astype(np.float32)
+    u = random_direction(model.config.cond_dim)
     h = particle_spacing(recipe)
     rng = np.random.default_rng(0)
 
     def draw(c: np.ndarray, seed: int) -> np.ndarray:
-        return sample(model, torch.from_numpy(c), n=1, steps=recipe.prior.steps, method=recipe.prior.sampler,
-                      guidance=recipe.prior.guidance_scale, generator=torch.Generator().manual_seed(seed),
-                      precision=recipe.prior.precision).x0[0].float().numpy().astype(np.float64)
+        return seeded_sample(model, recipe, c, seed).numpy().astype(np.float64)
 
     def score(spec: RobotSpec) -> float:
         return float(evaluate(spec, recipe).metric)
