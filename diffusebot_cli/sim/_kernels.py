@@ -12,7 +12,9 @@ for compile time and memory on a laptop CPU:
 A substep is one kernel launch forward (``substep``: clear the slot's grid, stress, scatter, grid
 update, gather) and two backward (``grid_op.grad``, Taichi's adjoint of the grid update alone,
 and ``particle_adjoint``), because on a few thousand particles launching a kernel costs about as
-much as running one of its loops. Each loop's body is a ``ti.func`` of one particle or node, so the
+much as running one of its loops. On the CPU each loop is serial (``Kernels.serial``): Taichi's
+parallel loop costs ~80 us to dispatch on the project's 2-core VM even with one thread, more than
+a loop's work on such a robot, so a substep is one serial task. Each loop's body is a ``ti.func`` of one particle or node, so the
 tests can build the separate kernels whose Taichi autodiff the hand-written adjoints are checked
 against; only ``grid_op`` goes through Taichi's reverse mode in the product, whose compile time
 grows super-linearly with kernel size.
@@ -68,6 +70,11 @@ class Kernels:
 
     def __init__(self, n_cap: int, g_cap: int, substeps: int):
         self.n_cap, self.g_cap, self.substeps = n_cap, g_cap, substeps
+        # On the CPU every loop runs serially, scatters with plain adds: a parallel loop costs
+        # ~80 us to dispatch here, whatever the thread count, more than most of a substep's loops
+        # take on a robot of a few thousand particles (docs/simulator.md). On a GPU they run in
+        # parallel, and the scatters' += are atomic adds.
+        self.serial = ti.lang.impl.current_cfg().arch == ti.cpu
         S = substeps
         vec = lambda shape: ti.Vector.field(3, float, shape=shape, needs_grad=True)  # noqa: E731
         mat = lambda shape: ti.Matrix.field(3, 3, float, shape=shape, needs_grad=True)  # noqa: E731
@@ -113,6 +120,7 @@ class Kernels:
     @ti.kernel
     def _load(self, x: ti.template(), v: ti.template(), C: ti.template(), F: ti.template(), s: ti.i32, n: ti.i32,
               st: ti.types.ndarray()):
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             for d in ti.static(range(3)):
                 x[s, p][d] = st[p, d]
@@ -124,6 +132,7 @@ class Kernels:
     @ti.kernel
     def _store(self, x: ti.template(), v: ti.template(), C: ti.template(), F: ti.template(), s: ti.i32, n: ti.i32,
                st: ti.types.ndarray()):
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             for d in ti.static(range(3)):
                 st[p, d] = x[s, p][d]
@@ -156,6 +165,7 @@ class Kernels:
         glued: ti.types.ndarray(),
         fibre: ti.types.ndarray(),
     ):
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.mass[p] = mass[p]
             self.mu[p] = mu[p]
@@ -169,6 +179,7 @@ class Kernels:
     @ti.kernel
     def store_material_grad(self, n: ti.i32, out: ti.types.ndarray()):
         # columns: mass, mu, lambda, then the weight of each actuator group
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             out[p, 0] = self.mass.grad[p]
             out[p, 1] = self.mu.grad[p]
@@ -178,20 +189,25 @@ class Kernels:
 
     @ti.kernel
     def clear_grads(self, n: ti.i32, ncell: ti.i32):
+        ti.loop_config(serialize=self.serial)
         for s, p in ti.ndrange(self.substeps + 1, n):
             self.x.grad[s, p] = ti.Vector.zero(float, 3)
             self.v.grad[s, p] = ti.Vector.zero(float, 3)
             self.C.grad[s, p] = ti.Matrix.zero(float, 3, 3)
             self.F.grad[s, p] = ti.Matrix.zero(float, 3, 3)
+        ti.loop_config(serialize=self.serial)
         for s, p in ti.ndrange(self.substeps, n):
             self.affine.grad[s, p] = ti.Matrix.zero(float, 3, 3)
+        ti.loop_config(serialize=self.serial)
         for s, i in ti.ndrange(self.substeps, ncell):
             self.grid_v_in.grad[s, i] = ti.Vector.zero(float, 3)
             self.grid_m.grad[s, i] = 0.0
             self.grid_contact.grad[s, i] = 0.0
             self.grid_v_out.grad[s, i] = ti.Vector.zero(float, 3)
+        ti.loop_config(serialize=self.serial)
         for a in range(MAX_GROUPS):
             self.act.grad[a] = 0.0
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.mass.grad[p] = 0.0
             self.mu.grad[p] = 0.0
@@ -335,24 +351,30 @@ class Kernels:
     def substep(self, s: ti.i32, n: ti.i32, ncell: ti.i32):
         # particle slot s to s + 1 through grid slot s, in one launch: launching a kernel from
         # Python costs about 80 us, as much as running one of these loops on crawling's robot
+        ti.loop_config(serialize=self.serial)
         for I in range(ncell):
             self.grid_v_in[s, I] = ti.Vector.zero(float, 3)
             self.grid_m[s, I] = 0.0
             self.grid_contact[s, I] = 0.0
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.stress_particle(s, p)
-        # serial scatter: plain adds beat the CAS loops float atomics compile to on x86 (6x here)
-        ti.loop_config(serialize=True)
+        # serial on the CPU, where the scatter's += are plain adds; float atomics compile to
+        # compare-and-swap loops on x86, 6x slower here
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.p2g_particle(s, p)
+        ti.loop_config(serialize=self.serial)
         for I in range(ncell):
             self.grid_node(s, I)
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.g2p_particle(s, p)
 
     @ti.kernel
     def grid_op(self, s: ti.i32, ncell: ti.i32):
         # the grid update alone, for its Taichi-generated adjoint ``grid_op.grad``
+        ti.loop_config(serialize=self.serial)
         for I in range(ncell):
             self.grid_node(s, I)
 
@@ -465,7 +487,7 @@ class Kernels:
     @ti.kernel
     def reduce_act_grad(self, n: ti.i32):
         # a_p = sum_j w_pj a_j: d/da_j = sum_p w_pj act_dot_p, d/dw_pj = act_dot_p a_j
-        ti.loop_config(serialize=True)
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             for j in ti.static(range(MAX_GROUPS)):
                 self.act.grad[j] += self.act_w[p][j] * self.act_dot[p]
@@ -473,7 +495,7 @@ class Kernels:
 
     @ti.kernel
     def g2p_adjoint(self, s: ti.i32, n: ti.i32):
-        ti.loop_config(serialize=True)  # scatters into the grid gradients, as p2g does
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.g2p_particle_adjoint(s, p)
 
@@ -481,10 +503,9 @@ class Kernels:
     def particle_adjoint(self, s: ti.i32, n: ti.i32):
         """Substep s's scatter and stress adjoints, then (s > 0) substep s - 1's gather adjoint,
         which needs only this particle's gradients at slot s: one pass over the particles, and
-        one launch, between two ``grid_op.grad``. Serial, as the gather adjoint scatters into the
-        grid gradients (a parallel pass for the first two and a serial one for the third were no
-        faster on this project's 2-core VM)."""
-        ti.loop_config(serialize=True)
+        one launch, between two ``grid_op.grad``. The gather adjoint scatters into the grid
+        gradients: plain adds where the loop is serial (the CPU), atomic ones on a GPU."""
+        ti.loop_config(serialize=self.serial)
         for p in range(n):
             self.p2g_particle_adjoint(s, p)
             self.stress_particle_adjoint(s, p)
