@@ -8,8 +8,6 @@ simulator's kernels are serial on the CPU because of what this prints (docs/simu
     python benchmarks/taichi_dispatch.py            # threads 1 and 2, each in its own process
 """
 
-from __future__ import annotations
-
 import argparse
 import json
 import subprocess
