@@ -68,13 +68,13 @@ def _coulomb(v, n, mu):
 class Kernels:
     """Fixed-capacity fields plus the substep kernels; one instance per capacity bucket."""
 
-    def __init__(self, n_cap: int, g_cap: int, substeps: int):
+    def __init__(self, n_cap: int, g_cap: int, substeps: int, serial: bool | None = None):
         self.n_cap, self.g_cap, self.substeps = n_cap, g_cap, substeps
-        # On the CPU every loop runs serially, scatters with plain adds: a parallel loop costs
-        # ~80 us to dispatch here, whatever the thread count, more than most of a substep's loops
-        # take on a robot of a few thousand particles (docs/simulator.md). On a GPU they run in
-        # parallel, and the scatters' += are atomic adds.
-        self.serial = ti.lang.impl.current_cfg().arch == ti.cpu
+        # On the CPU (``serial`` None) every loop runs serially, scatters with plain adds: a
+        # parallel loop costs ~80 us to dispatch here, whatever the thread count, more than most of
+        # a substep's loops take on a robot of a few thousand particles (docs/simulator.md). On a
+        # GPU they run in parallel, and the scatters' += are atomic adds.
+        self.serial = ti.lang.impl.current_cfg().arch == ti.cpu if serial is None else serial
         S = substeps
         vec = lambda shape: ti.Vector.field(3, float, shape=shape, needs_grad=True)  # noqa: E731
         mat = lambda shape: ti.Matrix.field(3, 3, float, shape=shape, needs_grad=True)  # noqa: E731

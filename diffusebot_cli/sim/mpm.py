@@ -37,10 +37,10 @@ def _bucket(n: int, minimum: int) -> int:
 class _Solver:
     """Fixed-capacity Taichi fields plus a record of which simulation they currently hold."""
 
-    def __init__(self, n_cap: int, g_cap: int, substeps: int):
+    def __init__(self, n_cap: int, g_cap: int, substeps: int, serial: bool | None = None):
         from diffusebot_cli.sim._kernels import Kernels
 
-        self.k = Kernels(n_cap, g_cap, substeps)
+        self.k = Kernels(n_cap, g_cap, substeps, serial)
         self.n_cap, self.g_cap, self.substeps = n_cap, g_cap, substeps
         self.owner: object | None = None
 
