@@ -14,10 +14,10 @@ update, gather) and two backward (``grid_op.grad``, Taichi's adjoint of the grid
 and ``particle_adjoint``), because on a few thousand particles launching a kernel costs about as
 much as running one of its loops. On the CPU each loop is serial (``Kernels.serial``): Taichi's
 parallel loop costs ~80 us to dispatch on the project's 2-core VM even with one thread, more than
-a loop's work on such a robot, so a substep is one serial task. Each loop's body is a ``ti.func`` of one particle or node, so the
-tests can build the separate kernels whose Taichi autodiff the hand-written adjoints are checked
-against; only ``grid_op`` goes through Taichi's reverse mode in the product, whose compile time
-grows super-linearly with kernel size.
+a loop's work on such a robot, so a substep is one serial task. Each loop's body is a ``ti.func``
+of one particle or node, so the tests can build the separate kernels whose Taichi autodiff the
+hand-written adjoints are checked against; only ``grid_op`` goes through Taichi's reverse mode in
+the product, whose compile time grows super-linearly with kernel size.
 """
 
 
