@@ -64,6 +64,7 @@ from diffusebot_cli.design.cache_key import condition_hash
 from diffusebot_cli.design.objective import EvalResult
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.caption_space import load_basis
+from diffusebot_cli.prior.device import torch_threads
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.schedule import Schedule
 from diffusebot_cli.prior.train import denoising_loss
@@ -133,6 +134,7 @@ def optimise_embedding(
     restore: Callable[[torch.optim.Optimizer], None] | None = None,
     on_epoch: Callable[[EmbedOptState, torch.optim.Optimizer | None], None] | None = None,
     stop_after: int | None = None,
+    sampling_threads: int | None = None,
 ) -> EmbedOptState:
     """Algorithm 1 from ``state`` to ``recipe.embed_opt.epochs`` epochs.
 
@@ -147,6 +149,8 @@ def optimise_embedding(
         its Adam state in ``state.optimizer``).
     on_epoch : ``on_epoch(state, optimiser)`` after every epoch (checkpoints, progress).
     stop_after : stop after this many epochs in this call (a test's stand-in for a kill).
+    sampling_threads : torch's CPU threads while the prior samples an epoch's batch (None: as set).
+        Evaluation workers are idle then, so a run that fans out samples on every core.
     """
     if mode not in MODES:
         raise DiffusebotError(f"`mode` must be one of {', '.join(MODES)}, got '{mode}'")
@@ -177,9 +181,10 @@ def optimise_embedding(
 
     def draw(c: torch.Tensor, epoch: int) -> np.ndarray:
         # Algorithm 1: generate x0 ~ p(x0 | c) with classifier-free guidance (Eq. 3).
-        out = sample(model, c.detach(), n=cfg.samples_per_epoch, steps=recipe.prior.steps,
-                     method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
-                     generator=epoch_generator(seed, stream, epoch, 0), precision=recipe.prior.precision)
+        with torch_threads(sampling_threads):
+            out = sample(model, c.detach(), n=cfg.samples_per_epoch, steps=recipe.prior.steps,
+                         method=recipe.prior.sampler, guidance=recipe.prior.guidance_scale,
+                         generator=epoch_generator(seed, stream, epoch, 0), precision=recipe.prior.precision)
         return out.x0.numpy().astype(np.float32)
 
     epochs_this_call = 0

@@ -1,8 +1,11 @@
-"""Which torch device the prior trains or samples on: ``auto``, ``cpu``, ``cuda`` or ``cuda:N``."""
+"""Which torch device the prior trains or samples on (``auto``, ``cpu``, ``cuda`` or ``cuda:N``), and on
+how many CPU threads."""
 
 from __future__ import annotations
 
+import contextlib
 import re
+from collections.abc import Iterator
 
 import torch
 
@@ -31,3 +34,18 @@ def resolve_device(name: str, flag: str = "`device`") -> torch.device:
     if index and int(index) >= count:
         raise DiffusebotError(f"{flag} {name}: this machine has {count} CUDA device(s) (cuda:0..cuda:{count - 1})")
     return torch.device(name)
+
+
+@contextlib.contextmanager
+def torch_threads(n: int | None) -> Iterator[None]:
+    """torch on ``n`` CPU threads inside the block, its previous count after; ``None`` changes nothing.
+    The samples are the same bits whatever the count (``benchmarks/profile_embed_opt.py`` checks)."""
+    if n is None:
+        yield
+        return
+    before = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(before)

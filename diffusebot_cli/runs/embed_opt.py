@@ -5,6 +5,7 @@ algorithm (Algorithm 1, Eq. 5) is :mod:`diffusebot_cli.design.embed_opt`."""
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -167,7 +168,8 @@ def run_embed_opt(
         restore = (lambda opt: _load_finetuned(out, model, opt)) if resume and mode == "finetune" else None
         return optimise_embedding(recipe, state, evaluate, model=model, seed=seed, mode=mode,
                                   prompt_embedding=prompt_embedding, restore=restore, on_epoch=on_epoch,
-                                  stop_after=stop_after)
+                                  stop_after=stop_after,
+                                  sampling_threads=(os.cpu_count() or 1) if workers > 0 or ray_address else None)
 
 
 def _save_finetuned(out: Path, model: torch.nn.Module, opt: torch.optim.Adam, epochs_done: int) -> None:

@@ -288,3 +288,37 @@ def test_a_paired_run_resumes_exactly(tmp_path):
         np.testing.assert_array_equal(resumed.embedding, full.embedding)
         for column in ("mean_score", "paired_gain", "step_scale"):  # stored as float32
             np.testing.assert_allclose(resumed.history[column], full.history[column], rtol=1e-6)
+
+
+def test_an_epoch_samples_on_the_sampling_threads_and_evaluates_on_the_callers(monkeypatch):
+    # runs that fan evaluations out sample on every core while the workers wait: the same states
+    from diffusebot_cli.design import embed_opt
+    from diffusebot_cli.design.buffer import Buffer
+    from diffusebot_cli.design.embed_opt import EmbedOptState, optimise_embedding
+    from diffusebot_cli.design.objective import EvalResult
+
+    recipe = load_recipe("crawling", "quick", SETTINGS)
+    before = torch.get_num_threads()
+    other = 1 if before > 1 else 2
+    seen = {"sampling": set(), "evaluating": set()}
+    original = embed_opt.sample
+
+    def sample(*args, **kw):
+        seen["sampling"].add(torch.get_num_threads())
+        return original(*args, **kw)
+
+    def evaluate(samples, epoch):
+        seen["evaluating"].add(torch.get_num_threads())
+        return [EvalResult(score=float(s[:, 0].mean())) for s in samples]
+
+    def run_once(threads):
+        return optimise_embedding(recipe, EmbedOptState(np.zeros(8, np.float32), Buffer.empty(16)), evaluate,
+                                  model=tiny_prior(), seed=3, sampling_threads=threads)
+
+    plain = run_once(None)
+    monkeypatch.setattr(embed_opt, "sample", sample)
+    threaded = run_once(other)
+    assert seen == {"sampling": {other}, "evaluating": {before}}
+    assert torch.get_num_threads() == before
+    np.testing.assert_array_equal(threaded.embedding, plain.embedding)
+    np.testing.assert_array_equal(threaded.buffer.scores, plain.buffer.scores)

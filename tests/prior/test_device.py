@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.prior.device import resolve_device
+from diffusebot_cli.prior.device import resolve_device, torch_threads
 
 from ..conftest import REPO, assert_one_line_error
 
@@ -53,3 +53,16 @@ def test_generate_on_cpu_by_name_is_the_default(run_cli, tmp_path):
     a = generate_samples("a ball", n=1, steps=3, n_points=32, seed=3)
     b = generate_samples("a ball", n=1, steps=3, n_points=32, seed=3, device="auto" if not torch.cuda.is_available() else "cpu")
     assert (a.points == b.points).all()
+
+
+def test_torch_threads_sets_the_count_inside_and_restores_it_after():
+    before = torch.get_num_threads()
+    other = 1 if before > 1 else 2
+    with torch_threads(other):
+        assert torch.get_num_threads() == other
+    assert torch.get_num_threads() == before
+    with pytest.raises(RuntimeError), torch_threads(other):
+        raise RuntimeError("inside")
+    assert torch.get_num_threads() == before
+    with torch_threads(None):
+        assert torch.get_num_threads() == before
