@@ -5,7 +5,6 @@ algorithm (Algorithm 1, Eq. 5) is :mod:`diffusebot_cli.design.embed_opt`."""
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.prior.caption_space import BASIS_FILE
 from diffusebot_cli.prior.weights import load_prior, save_weights
 from diffusebot_cli.recipes import Recipe, recipe_to_dict
-from diffusebot_cli.runs.evaluate import Evaluator, evaluate_all
+from diffusebot_cli.runs.evaluate import Evaluator, evaluate_all, idle_worker_threads
 
 
 def checkpoint_parts(
@@ -169,7 +168,7 @@ def run_embed_opt(
         return optimise_embedding(recipe, state, evaluate, model=model, seed=seed, mode=mode,
                                   prompt_embedding=prompt_embedding, restore=restore, on_epoch=on_epoch,
                                   stop_after=stop_after,
-                                  sampling_threads=(os.cpu_count() or 1) if workers > 0 or ray_address else None)
+                                  sampling_threads=idle_worker_threads(workers, ray_address))
 
 
 def _save_finetuned(out: Path, model: torch.nn.Module, opt: torch.optim.Adam, epochs_done: int) -> None:

@@ -133,6 +133,13 @@ def _evaluate_ray(
     return out
 
 
+def idle_worker_threads(workers: int, ray_address: str | None) -> int | None:
+    """torch's CPU threads for sampling a batch whose evaluations then fan out: every core, as the
+    workers wait meanwhile (``fan_out`` keeps this process to one thread otherwise); ``None``
+    (leave torch as it is) when the evaluations run in this process."""
+    return (os.cpu_count() or 1) if workers > 0 or ray_address else None
+
+
 def fan_out(address: str | None, local: bool, workers: int) -> str | None:
     """The Ray address of ``address`` (or a local cluster when ``local``). When simulations fan out
     (workers or Ray), this process keeps torch to one thread: its own work is the prior's

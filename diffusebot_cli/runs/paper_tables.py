@@ -22,13 +22,14 @@ from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.cache_key import code_hash, condition_hash, key_mismatch, key_record, recipe_hash, weights_hash
 from diffusebot_cli.design.objective import evaluator_factory
+from diffusebot_cli.prior.device import torch_threads
 from diffusebot_cli.prior.sampler import sample
 from diffusebot_cli.prior.text import embed_prompts
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import Recipe, load_recipe
 from diffusebot_cli.runs.codesign import codesign_for_task
 from diffusebot_cli.runs.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
-from diffusebot_cli.runs.evaluate import evaluate_all
+from diffusebot_cli.runs.evaluate import evaluate_all, idle_worker_threads
 from diffusebot_cli.runs.table import Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)
@@ -104,21 +105,22 @@ class TableRun:
         recipe = self.recipe(task)
         model, _ = load_prior(weights or recipe.prior.weights or None)
         c = None if cond is None else torch.from_numpy(np.asarray(cond, np.float32))
-        points = [
-            sample(
-                model,
-                c,
-                n=1,
-                steps=recipe.prior.steps,
-                method=recipe.prior.sampler,
-                guidance=recipe.prior.guidance_scale,
-                generator=torch.Generator().manual_seed(self.seed + i),
-                precision=recipe.prior.precision,
-            )
-            .x0[0]
-            .numpy()
-            for i in range(self.n)
-        ]
+        with torch_threads(idle_worker_threads(self.workers, self.ray_address)):
+            points = [
+                sample(
+                    model,
+                    c,
+                    n=1,
+                    steps=recipe.prior.steps,
+                    method=recipe.prior.sampler,
+                    guidance=recipe.prior.guidance_scale,
+                    generator=torch.Generator().manual_seed(self.seed + i),
+                    precision=recipe.prior.precision,
+                )
+                .x0[0]
+                .numpy()
+                for i in range(self.n)
+            ]
         results = evaluate_all(
             evaluator_factory(recipe),
             points,

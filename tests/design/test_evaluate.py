@@ -1,9 +1,11 @@
 """The three evaluation backends return identical results in order; a failing sample is scored, not fatal."""
 
+import os
+
 import numpy as np
 import pytest
 
-from diffusebot_cli.runs.evaluate import evaluate_all
+from diffusebot_cli.runs.evaluate import evaluate_all, idle_worker_threads
 
 from .standin import spread_factory
 
@@ -38,3 +40,9 @@ def test_ray_local_matches_in_process():
     ray_results = evaluate_all(spread_factory, items(), workers=2, ray_address="local")
     ray.shutdown()
     assert key(ray_results) == key(evaluate_all(spread_factory, items()))
+
+
+def test_sampling_takes_every_core_only_when_the_evaluations_fan_out():
+    assert idle_worker_threads(0, None) is None  # in process: torch keeps its own setting
+    assert idle_worker_threads(2, None) == os.cpu_count()
+    assert idle_worker_threads(0, "auto") == os.cpu_count()  # a Ray cluster's actors wait too
