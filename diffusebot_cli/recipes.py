@@ -202,9 +202,10 @@ class EmbedOptConfig:
     train_iters_per_epoch: int = _f(1, "gradient steps on c per epoch")
     top_k: int = _f(6, "best samples retained by Filter beside the newest")
     train_on: str = _f(
-        "topk", "Eq. 5's training samples: topk (the Filter's top_k best, as the paper), weighted (all of D, "
-        "drawn with probability softmax of the z-scored task scores) or advantage (the epoch's fresh samples, "
-        "each loss weighted by its z-scored score, at shared t and noise: a policy gradient; docs/RESULTS.md)"
+        "topk", "Eq. 5's training samples: topk (the Filter's top_k best, as the paper), epoch (the top_k best "
+        "of the epoch's own samples, so each step is fitted to new data), weighted (all of D, drawn with "
+        "probability softmax of the z-scored task scores) or advantage (the epoch's fresh samples, each loss "
+        "weighted by its z-scored score, at shared t and noise: a policy gradient; docs/RESULTS.md)"
     )
     baseline: str = _f(
         "none", "Eq. 5's control variate: none (the paper) or fresh (subtract the same loss on the epoch's own "
@@ -495,8 +496,8 @@ def check_recipe(recipe: Recipe) -> None:
         (recipe.embed_opt.top_k <= recipe.embed_opt.buffer_size, "embed_opt.top_k must not exceed embed_opt.buffer_size"),
         (recipe.embed_opt.batch_size > 0, "embed_opt.batch_size must be positive"),
         (recipe.embed_opt.top_k >= 1, "embed_opt.top_k must be at least 1"),
-        (recipe.embed_opt.train_on in ("topk", "weighted", "advantage"),
-         "embed_opt.train_on must be topk, weighted or advantage"),
+        (recipe.embed_opt.train_on in ("topk", "epoch", "weighted", "advantage"),
+         "embed_opt.train_on must be topk, epoch, weighted or advantage"),
         (recipe.embed_opt.baseline in ("none", "fresh"), "embed_opt.baseline must be none or fresh"),
         (recipe.embed_opt.baseline == "none" or recipe.embed_opt.train_on != "advantage",
          "embed_opt.baseline fresh does not apply to train_on advantage, whose weights are already centred"),

@@ -76,7 +76,7 @@ def test_overrides_apply_with_types():
         ("codesign.gradient_map=voxels", "codesign.gradient_map must be kernel, fill or both"),
         ("embed_opt.baseline=mean", "embed_opt.baseline must be none or fresh"),
         ("robotize.normals=jet", "robotize.normals must be pca, signed_pca, centroid or local_pca"),
-        ("embed_opt.train_on=best", "embed_opt.train_on must be topk, weighted or advantage"),
+        ("embed_opt.train_on=best", "embed_opt.train_on must be topk, epoch, weighted or advantage"),
         ("setup.workspace=3", "'setup.workspace' must be a list"),
         ("nosuchsection.x=1", "unknown recipe key 'nosuchsection'"),
         ("novalue", "must look like key.path=value"),

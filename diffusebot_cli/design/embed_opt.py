@@ -8,6 +8,9 @@ denoising loss of Eq. 5 over batches of D, updating only the condition c.
 Eq. 5's batches are drawn from the Filter's top-k list (``embed_opt.train_on``: ``topk``, the
 paper's "sampling distribution biased toward higher task performance"; ``weighted`` draws from all
 of D with score-softmax weights), so c is fitted to the samples selected for their score.
+``epoch`` fits each step to the top-k of that epoch's own samples instead (not in the paper): the
+best-ever list changes little from epoch to epoch, so after the paired rule undoes a step the
+next step is fitted to nearly the same samples and points the same way (docs/RESULTS.md).
 ``advantage`` is a policy gradient instead: each step lowers sum_i a_i L_i over the epoch's fresh
 samples, a_i their z-scored scores and L_i Eq. 5's loss, all samples at the same t and noise. Since
 -L bounds log p(x0 | c), this follows grad_c E[score] = E[(score - mean) grad_c log p(x0 | c)];
@@ -227,8 +230,11 @@ def optimise_embedding(
                 loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,
                                               cfg.train_iters_per_epoch, schedule, gen)
             else:
-                loss_value = _train(model, condition, opt, state.buffer,
-                                    state.buffer.training_weights(cfg.top_k, cfg.train_on),
+                # epoch: the top-k of this epoch's samples, not the best ever; a step that was
+                # undone is not proposed again from the same persistent top-k list
+                pool = Buffer.empty(x0.shape[1]).add(x0, scores) if cfg.train_on == "epoch" else state.buffer
+                loss_value = _train(model, condition, opt, pool,
+                                    pool.training_weights(cfg.top_k, "topk" if cfg.train_on == "epoch" else cfg.train_on),
                                     x0 if cfg.baseline == "fresh" else None, cfg.batch_size,
                                     cfg.train_iters_per_epoch, schedule, gen)
         top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]

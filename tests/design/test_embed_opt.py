@@ -10,7 +10,7 @@ from diffusebot_cli.prior.transformer import PointDiffusionTransformer, Transfor
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.embed_opt import load_state, run_embed_opt
 
-from .standin import CentroidEvaluator, GaussianPrior, SpreadEvaluator, spread_factory
+from .standin import CentroidEvaluator, GaussianPrior, spread_factory
 
 SETTINGS = [
     "embed_opt.epochs=4", "embed_opt.samples_per_epoch=4", "embed_opt.buffer_size=6", "embed_opt.min_buffer_size=4",
@@ -120,8 +120,8 @@ def test_resume_refuses_a_checkpoint_made_from_other_content(tmp_path):
         run(tmp_path, "ck", resume=True)
 
 
-class RecordingSpread(SpreadEvaluator):
-    """The spread stand-in that also records every sample it scores, in order."""
+class RecordingCentroid(CentroidEvaluator):
+    """The centroid stand-in that also records every sample it scores, in order."""
 
     def __init__(self, seen):
         self.seen = seen
@@ -132,28 +132,37 @@ class RecordingSpread(SpreadEvaluator):
         return result
 
 
-def test_eq5_trains_only_on_the_best_samples_scored_so_far(tmp_path, monkeypatch):
-    # Eq. 5 on the Filter's top-k: every training sample must be among the k best of all samples
-    # scored up to that epoch (a Filter that kept the worst, or uniform batches over D, fail this)
+@pytest.mark.parametrize("rule", ["topk", "epoch"])
+def test_eq5_trains_only_on_the_best_samples(tmp_path, monkeypatch, rule):
+    # topk (the paper's Filter): every training sample must be among the k best of all samples
+    # scored up to that epoch (a Filter that kept the worst, or uniform batches over D, fail this).
+    # epoch: among the k best of that epoch's own samples, and some epoch must train on none of the
+    # best-ever list (so the rule is not the Filter's top-k under another name)
     from diffusebot_cli.design import embed_opt
 
-    seen, trained = [], []
+    seen, trained, off_list = [], [], []
     real_loss = embed_opt.denoising_loss
 
     def recording_loss(model, x0, c, t, noise, schedule):
-        scores = sorted((s for _, s in seen), reverse=True)
-        kth = scores[K - 1]
+        pool = seen[-N:] if rule == "epoch" else seen
+        kth = sorted((s for _, s in pool), reverse=True)[K - 1]
+        best_ever = sorted((s for _, s in seen), reverse=True)[K - 1]
         for x in x0.numpy():
-            trained.append(next(s for p, s in seen if np.array_equal(p, x)) >= kth)
+            score = next(s for p, s in pool if np.array_equal(p, x))
+            trained.append(score >= kth)
+            off_list.append(score < best_ever)
         return real_loss(model, x0, c, t, noise, schedule)
 
-    K = 2
+    K, N = 2, 4
     monkeypatch.setattr(embed_opt, "denoising_loss", recording_loss)
-    recipe = load_recipe("crawling", "quick", SETTINGS)
-    run_embed_opt(recipe, tmp_path / "e.h5", lambda: RecordingSpread(seen), model=tiny_prior(),
+    # c frozen (lr 0), so later epochs do not always outscore earlier ones
+    recipe = load_recipe("crawling", "quick", SETTINGS + [f"embed_opt.train_on={rule}", "embed_opt.learning_rate=0.0"])
+    run_embed_opt(recipe, tmp_path / "e.h5", lambda: RecordingCentroid(seen), model=GaussianPrior(cond_dim=384),
                   weights_sha256="", seed=3)
-    assert recipe.embed_opt.top_k == K and len(trained) == 4 * 2 * 3  # epochs x iterations x batch
+    assert recipe.embed_opt.top_k == K and recipe.embed_opt.samples_per_epoch == N
+    assert len(trained) == 4 * 2 * 3  # epochs x iterations x batch
     assert all(trained)
+    assert any(off_list) == (rule == "epoch")
 
 
 def test_tasks_and_prompts_draw_their_own_samples(tmp_path):
@@ -213,7 +222,7 @@ def test_the_advantage_weights_cancel_at_shared_t_and_noise():
     assert moved["copies"] < 1e-6 and moved["different"] > 1e-3, moved
 
 
-@pytest.mark.parametrize("rule", ["topk", "fresh", "advantage", "captions"])
+@pytest.mark.parametrize("rule", ["topk", "epoch", "fresh", "advantage", "captions"])
 def test_embedding_optimisation_raises_the_stand_in_score(tmp_path, rule):
     # the loop end to end on a prior whose samples follow c (a Gaussian with mean c_0 along x) and a
     # score that rewards a larger mean x: Eq. 5 on the best samples (alone, or less the fresh-sample
