@@ -115,7 +115,7 @@ OPEN_GROUPS: dict[str, tuple[str, ...]] = {
     "samples": (),
     "robot": (),
     "rollout": (),
-    "embedding": ("history/", "optimizer/"),
+    "embedding": ("history/", "optimizer/", "incumbent_optimizer/"),
     "design": ("controller/", "history/"),
 }
 

@@ -26,8 +26,8 @@ the span of the conditions the prior was trained on.
 ``embed_opt.accept: paired`` sizes the steps by evidence (not in the paper): each epoch after a
 step samples the new c and the c it came from with the same x_T and sampler noise, and keeps the
 step only if the new c's mean score is higher on those pairs (by ``accept_margin`` standard errors
-of the differences); otherwise c goes back and the learning rate shrinks (``accept_shrink``).
-Both sets join D, so an epoch scores twice ``samples_per_epoch``; the last epoch only tests, so
+of the differences); otherwise c and Adam's moments go back and the learning rate shrinks
+(``accept_shrink``). Both sets join D, so an epoch scores twice ``samples_per_epoch``; the last epoch only tests, so
 the returned c is one that won its test (or the start). Random directions of a trained step's
 size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24 scores an epoch the
 paper's rule takes harmful steps as readily as useful ones.
@@ -101,6 +101,7 @@ class EmbedOptState:
     optimizer: dict[str, np.ndarray] = field(default_factory=dict)
     coordinates: np.ndarray | None = None  # w of c = c_start + w B (``embed_opt.space: captions``)
     incumbent: np.ndarray | None = None  # ``accept: paired``: the trained tensor before its untested step
+    incumbent_optimizer: dict[str, np.ndarray] = field(default_factory=dict)  # and Adam's moments then
     step_scale: float = 1.0  # ``accept: paired``: the learning rate's factor, times accept_shrink per undone step
 
 
@@ -214,10 +215,13 @@ def optimise_embedding(
             if not gain > margin:  # the step did not help on shared noise: undo it, and take the next smaller
                 with torch.no_grad():
                     trained.copy_(torch.from_numpy(state.incumbent))
+                # Adam's moments too: kept, they would steer the next step along the undone one
+                opt.state.clear()
+                load_adam_arrays(opt, params, state.incumbent_optimizer)
                 state.step_scale *= cfg.accept_shrink
                 for group in opt.param_groups:
                     group["lr"] = cfg.learning_rate * state.step_scale
-            state.incumbent = None
+            state.incumbent, state.incumbent_optimizer = None, {}
         state.buffer = state.buffer.add(x0, scores).filter(cfg.buffer_size, cfg.top_k)
         loss_value = float("nan")
         # with accept paired the last epoch only tests: an untested step is not returned
@@ -225,6 +229,7 @@ def optimise_embedding(
         if opt is not None and trains and len(state.buffer) >= cfg.min_buffer_size:
             if paired:
                 state.incumbent = trained.detach().numpy().astype(np.float32).copy()
+                state.incumbent_optimizer = adam_arrays(opt, params)
             gen = epoch_generator(seed, stream, epoch, 1)
             if cfg.train_on == "advantage":
                 loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,

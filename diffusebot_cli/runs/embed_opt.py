@@ -65,6 +65,7 @@ def save_state(
         data["coordinates"] = state.coordinates.astype(np.float32)
     if state.incumbent is not None:
         data["incumbent"] = state.incumbent.astype(np.float32)
+        data.update({f"incumbent_{k}": v for k, v in state.incumbent_optimizer.items()})
     return write_artifact(
         path,
         "embedding",
@@ -98,8 +99,10 @@ def load_state(path: Path, recipe: Recipe, *, mode: str) -> tuple[EmbedOptState,
     buffer = Buffer(d["buffer/points"], d["buffer/scores"], d["buffer/order"])
     history = {c: d[f"history/{c}"].tolist() if f"history/{c}" in d else [] for c in HISTORY_COLUMNS}
     optimizer = {k: v for k, v in d.items() if k.startswith("optimizer/")}
+    incumbent_optimizer = {k.removeprefix("incumbent_"): v for k, v in d.items() if k.startswith("incumbent_optimizer/")}
     state = EmbedOptState(d["embedding"], buffer, int(art.attrs["epochs_done"]), history, optimizer,
-                          d.get("coordinates"), d.get("incumbent"), float(art.attrs.get("step_scale", 1.0)))
+                          d.get("coordinates"), d.get("incumbent"), incumbent_optimizer,
+                          float(art.attrs.get("step_scale", 1.0)))
     return state, int(art.seed or 0)
 
 

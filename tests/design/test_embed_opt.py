@@ -255,7 +255,8 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     # amount, so the per-sample differences are all equal (shared noise). If epoch 1 scores mean x
     # too, the step is kept; if it scores -mean x, the step is undone (c back at the null condition
     # exactly) and the learning rate shrunk by accept_shrink. So is a gain below a margin of 1e9
-    # standard errors of the (nearly equal) differences. Accepting on a loss, or never undoing, fails this.
+    # standard errors of the (nearly equal) differences. Accepting on a loss, never undoing, or
+    # undoing c but not Adam's moments fails this.
     from diffusebot_cli.design.buffer import Buffer
     from diffusebot_cli.design.embed_opt import EmbedOptState, optimise_embedding
     from diffusebot_cli.design.objective import EvalResult
@@ -281,20 +282,28 @@ def test_a_paired_step_is_kept_only_if_it_raised_the_score_on_shared_noise(later
     if later_sign > 0 and margin == 0:
         assert state.step_scale == 1.0 and state.embedding[0] > 0.05
         assert state.history["paired_gain"][1] == pytest.approx(shift.mean(), rel=1e-5)
+        assert state.optimizer  # the kept step's Adam moments
     else:
         assert state.step_scale == 0.25 and not state.embedding.any()
+        assert not state.optimizer  # Adam's moments undone with the step: a fresh optimiser again
         assert state.history["paired_gain"][1] == pytest.approx(later_sign * shift.mean(), rel=1e-5)
 
 
 def test_a_paired_run_resumes_exactly(tmp_path):
-    # the untested step's origin and the halved learning rate are in the checkpoint
-    recipe = load_recipe("crawling", "quick", SETTINGS + ["embed_opt.accept=paired"])
+    # the untested step's origin, Adam's moments there and the halved learning rate are in the
+    # checkpoint. On this stand-in epochs 1 and 2 undo steps taken from a fresh optimiser, epoch 3
+    # keeps one and epoch 4 undoes the next, back to epoch 3's moments: a kill after epoch 4 resumes
+    # from a checkpoint with an untested step over a non-empty Adam state
+    recipe = load_recipe("crawling", "quick", SETTINGS + ["embed_opt.accept=paired", "embed_opt.epochs=6"])
     full = run(tmp_path, "full", recipe=recipe)
-    assert len(full.buffer.order) and full.history["step_scale"][-1] <= 1.0
-    for stop in (1, 2):
+    assert full.history["step_scale"] == [1.0, 0.5, 0.25, 0.25, 0.125, 0.125]
+    for stop in (1, 2, 4):
         run(tmp_path, f"killed{stop}", recipe=recipe, stop_after=stop)
         resumed = run(tmp_path, f"killed{stop}", recipe=recipe, resume=True)
         np.testing.assert_array_equal(resumed.embedding, full.embedding)
+        assert resumed.optimizer.keys() == full.optimizer.keys()
+        for key, value in full.optimizer.items():
+            np.testing.assert_array_equal(resumed.optimizer[key], value)
         for column in ("mean_score", "paired_gain", "step_scale"):  # stored as float32
             np.testing.assert_allclose(resumed.history[column], full.history[column], rtol=1e-6)
 
