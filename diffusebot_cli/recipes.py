@@ -218,8 +218,8 @@ class EmbedOptConfig:
     rank: int = _f(16, "principal directions of the captions that space captions trains (1 to 64)")
     accept: str = _f(
         "none", "none (every Eq. 5 step is kept, as the paper) or paired (each trained c is sampled beside the c it "
-        "came from on the same noise; it is kept only if it raised the mean score there, else it is undone and "
-        "the learning rate multiplied by accept_shrink; docs/RESULTS.md)"
+        "came from on the same noise; it is kept only if it raised the mean score there, else it is undone (c and "
+        "Adam's moments) and the learning rate multiplied by accept_shrink; docs/RESULTS.md)"
     )
     accept_shrink: float = _f(0.5, "accept paired: the learning rate's factor after each undone step (1 keeps it)")
     accept_margin: float = _f(

@@ -27,10 +27,10 @@ the span of the conditions the prior was trained on.
 step samples the new c and the c it came from with the same x_T and sampler noise, and keeps the
 step only if the new c's mean score is higher on those pairs (by ``accept_margin`` standard errors
 of the differences); otherwise c and Adam's moments go back and the learning rate shrinks
-(``accept_shrink``). Both sets join D, so an epoch scores twice ``samples_per_epoch``; the last epoch only tests, so
-the returned c is one that won its test (or the start). Random directions of a trained step's
-size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24 scores an epoch the
-paper's rule takes harmful steps as readily as useful ones.
+(``accept_shrink``). Both sets join D, so an epoch scores twice ``samples_per_epoch``; the last
+epoch only tests, so the returned c is one that won its test (or the start). Random directions
+of a trained step's size lower crawling's score with prior v2 (docs/RESULTS.md), so with 24
+scores an epoch the paper's rule takes harmful steps as readily as useful ones.
 
 ``embed_opt.baseline: fresh`` subtracts from each batch's loss the same loss (same t and noise) on
 as many of the epoch's fresh samples. For samples drawn from p(x0 | c) the expected gradient of
@@ -235,11 +235,10 @@ def optimise_embedding(
                 loss_value = _train_advantage(model, condition, opt, x0, scores, cfg.batch_size,
                                               cfg.train_iters_per_epoch, schedule, gen)
             else:
-                # epoch: the top-k of this epoch's samples, not the best ever; a step that was
-                # undone is not proposed again from the same persistent top-k list
-                pool = Buffer.empty(x0.shape[1]).add(x0, scores) if cfg.train_on == "epoch" else state.buffer
-                loss_value = _train(model, condition, opt, pool,
-                                    pool.training_weights(cfg.top_k, "topk" if cfg.train_on == "epoch" else cfg.train_on),
+                pool, rule = state.buffer, cfg.train_on
+                if cfg.train_on == "epoch":  # this epoch's samples only, not the best-ever list
+                    pool, rule = Buffer.empty(x0.shape[1]).add(x0, scores), "topk"
+                loss_value = _train(model, condition, opt, pool, pool.training_weights(cfg.top_k, rule),
                                     x0 if cfg.baseline == "fresh" else None, cfg.batch_size,
                                     cfg.train_iters_per_epoch, schedule, gen)
         top = np.sort(state.buffer.scores)[::-1][: cfg.top_k]
