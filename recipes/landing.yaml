@@ -65,7 +65,8 @@ profiles:
     # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
     # With embed_opt.accept=paired, samples_per_epoch=12, min_buffer_size=12 (132 evaluations; docs/RESULTS.md,
     # "Steps sized by evidence"): landing ahead in 3 of 3 runs with the shipped prior and with prior v2;
-    # crawling in 1 of 3 with either prior (none behind).
+    # crawling in 1 of 3 with either prior (none behind); at 70631b2, which undoes Adam's moments with a step,
+    # landing 3 of 3 and crawling 2 of 3 with the shipped prior.
     # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
