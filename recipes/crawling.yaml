@@ -74,6 +74,7 @@ profiles:
     # "Steps sized by evidence"): landing ahead in 3 of 3 runs with the shipped prior and with prior v2;
     # crawling in 1 of 3 with either prior (none behind); at 70631b2, which undoes Adam's moments with a step,
     # landing 3 of 3 and crawling 2 of 3 with the shipped prior.
+    # With 48 samples per condition (528 evaluations, ~18 min a run): crawling 1 of 3, level with 12 (ninth session).
     # Co-design as quick (Table 4's K = 5 from t = 400 every 50 would cost 4.5x per sample).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
