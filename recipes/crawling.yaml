@@ -70,7 +70,7 @@ profiles:
     # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
     # Table 1's cells at this profile (n = 20, 2 cores; docs/RESULTS.md, ninth session): none 0.9 min, EO 5.3 min, EO + CD 12.6 min.
     # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
-    # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
+    # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). An EO run then took 8-15 min on 2 cores.
     # With embed_opt.accept=paired, samples_per_epoch=12, min_buffer_size=12 (132 evaluations; docs/RESULTS.md,
     # "Steps sized by evidence"): landing ahead in 3 of 3 runs with the shipped prior and with prior v2;
     # crawling in 1 of 3 with either prior (none behind); at 70631b2, which undoes Adam's moments with a step,
