@@ -23,6 +23,8 @@ import re
 import sys
 from pathlib import Path
 
+from diffusebot_cli.artifacts import atomic_path
+
 REPO = Path(__file__).resolve().parent.parent
 _OPEN = re.compile(r"^<!-- table: (?P<path>\S+) -->\n", re.M)
 _CLOSE = "<!-- /table -->\n"
@@ -69,9 +71,8 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         return 0
     if new != text:
-        tmp = args.document.with_name(args.document.name + ".tmp")
-        tmp.write_text(new)
-        tmp.replace(args.document)
+        with atomic_path(args.document) as tmp:
+            tmp.write_text(new)
     return 0
 
 
