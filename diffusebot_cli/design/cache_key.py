@@ -50,17 +50,27 @@ def weights_hash(weights: str | Path | None) -> str:
 
 # the packages whose source decides a score: sampling, robotizing, simulation, the design loops
 _SCORING_SOURCE = ("prior", "robotize", "sim", "design", "runs", "shapes", "recipes.py")
+# modules there that only present or test scores already made (tables' layout and statistics,
+# pictures): editing them must not throw away hours of cached cells
+_PRESENTATION = ("runs/table.py", "runs/picture.py", "runs/sheet.py", "design/stats.py", "sim/render.py")
+
+
+def scoring_files(root: Path) -> list[Path]:
+    """The source files :func:`code_hash` reads under the package folder ``root``, in order."""
+    files = []
+    for name in _SCORING_SOURCE:
+        files += [root / name] if name.endswith(".py") else sorted((root / name).rglob("*.py"))
+    return [f for f in files if f.relative_to(root).as_posix() not in _PRESENTATION]
 
 
 @functools.cache
 def code_hash() -> str:
-    """SHA-256 of the Python source of the scoring packages (file paths and bytes, sorted)."""
+    """SHA-256 of the Python source of the scoring packages (file paths and bytes, sorted), less the
+    modules that only present scores."""
     root = Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
-    for name in _SCORING_SOURCE:
-        files = [root / name] if name.endswith(".py") else sorted((root / name).rglob("*.py"))
-        for f in files:
-            digest.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
+    for f in scoring_files(root):
+        digest.update(f.relative_to(root).as_posix().encode() + b"\0" + f.read_bytes())
     return digest.hexdigest()
 
 

@@ -172,13 +172,9 @@ class TableRun:
             key or (lambda task: self.key_parts(task, cond(task), weights(task))),
         )
 
-    def codesign_row(self, label: str, best_only: bool = False) -> Row:
-        """A row of the co-design samples' scores (or the best of them), keyed like their cache."""
-        return Row(
-            label,
-            lambda task: [max(self.codesign_scores(task))] if best_only else self.codesign_scores(task),
-            self.optimised_parts,
-        )
+    def codesign_row(self, label: str) -> Row:
+        """A row of the co-design samples' scores, keyed like their cache."""
+        return Row(label, self.codesign_scores, self.optimised_parts)
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
@@ -198,22 +194,34 @@ def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
 
 
 def table2(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
-    """Table 2: the five baselines (best of their initialisations) and DiffuseBot (best of n samples)."""
-    from diffusebot_cli.design.baselines import run_baseline
+    """Table 2: the five baselines and DiffuseBot, one attempt per seed.
+
+    A baseline's attempt i is one initialisation co-optimised from run seed ``seed + i``; DiffuseBot's
+    is the co-design sample of seed ``seed + i`` (Table 1's "EO + CD" cell). The paper reports the
+    best of 20 initialisations against the best of 20 samples: that is each cell's maximum (shown as
+    "best of n"), and the per-attempt scores give its paired statistics. The two attempts of a seed
+    share only the seed's index, so pairing removes no variance here; the signed-rank test is still
+    one of the per-attempt difference."""
+    from diffusebot_cli.design.baselines import attempt_factory
 
     def baseline_row(method: str) -> Row:
         def fn(task: str) -> list[float]:
-            recipe = run.recipe(task)
-            result = run_baseline(method, recipe, seed=run.seed)
-            return [float(result.score)]
+            results = evaluate_all(
+                attempt_factory(method, run.recipe(task)),
+                [run.seed + i for i in range(run.n)],
+                workers=run.workers,
+                ray_address=run.ray_address,
+                description=f"{task}: {method} baseline attempts",
+            )
+            return [r.score for r in results]
 
-        # keyed like every cell, although a baseline uses neither the prior, a condition nor n
+        # keyed like every cell, although a baseline uses neither the prior nor a condition
         return Row(method, fn, lambda task: run.key_parts(task, None))
 
     rows = tuple(baseline_row(method) for method in BASELINES)
-    rows += (run.codesign_row("DiffuseBot", best_only=True),)
-    return TableSpec("Table 2", "comparison with baselines (best of initialisations / samples)", rows, tasks,
-                     orderings=tuple(("DiffuseBot", method) for method in BASELINES))
+    rows += (run.codesign_row("DiffuseBot"),)
+    return TableSpec("Table 2", "comparison with baselines (one attempt per seed; best of n: the paper's measure)",
+                     rows, tasks, orderings=tuple(("DiffuseBot", method) for method in BASELINES), best_of=True)
 
 
 def table5(run: TableRun) -> TableSpec:
@@ -254,7 +262,7 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
         raise DiffusebotError(f"`rows`: {spec.name} has none of {', '.join(rows)} (its rows: {names})")
     labels = {row.label for row in kept}
     orderings = tuple(pair for pair in spec.orderings if set(pair) <= labels)
-    return TableSpec(spec.name, spec.caption, kept, spec.tasks, orderings)
+    return TableSpec(spec.name, spec.caption, kept, spec.tasks, orderings, spec.best_of)
 
 
 def run_tables(

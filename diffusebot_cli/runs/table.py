@@ -58,6 +58,7 @@ class TableSpec:
     rows: tuple[Row, ...]
     tasks: tuple[str, ...]
     orderings: tuple[tuple[str, str], ...] = ()
+    best_of: bool = False  # also show each cell's maximum (Table 2: best of n attempts, the paper's measure)
 
 
 # a paired difference counts as significant at this Wilcoxon p-value
@@ -174,6 +175,14 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
             text = f"{mean:.3f} ({n})" if n == 1 else f"{mean:.3f} ± {std:.3f} ({n})"  # best-of cells hold one value
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
+    if spec.best_of:
+        top = {task: max(max(cells[(row.label, task)].scores) for row in spec.rows) for task in spec.tasks}
+        lines += ["", "Best of each cell's attempts (the paper's measure):", "",
+                  "| method | " + " | ".join(spec.tasks) + " |", "|---|" + "---|" * len(spec.tasks)]
+        for row in spec.rows:
+            values = [max(cells[(row.label, task)].scores) for task in spec.tasks]
+            parts = [f"**{v:.3f}**" if v == top[task] else f"{v:.3f}" for v, task in zip(values, spec.tasks)]
+            lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
     if spec.orderings:
         lines += [
             "",
@@ -216,16 +225,17 @@ def paired_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
 
 
 def to_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
-    """One line per cell: table, method, task, mean, std, n, wall_s (empty where not recorded)."""
+    """One line per cell: table, method, task, mean, std, n, max, wall_s (empty where not recorded)."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["table", "method", "task", "mean", "std", "n", "wall_s"])
+    writer.writerow(["table", "method", "task", "mean", "std", "n", "max", "wall_s"])
     for row in spec.rows:
         for task in spec.tasks:
             cell = cells[(row.label, task)]
             mean, std, n = _stats(cell.scores)
+            best = f"{max(cell.scores):.6g}" if cell.scores else ""
             wall = "" if cell.wall_s is None else f"{cell.wall_s:.1f}"
-            writer.writerow([spec.name, row.label, task, f"{mean:.6g}", f"{std:.6g}", n, wall])
+            writer.writerow([spec.name, row.label, task, f"{mean:.6g}", f"{std:.6g}", n, best, wall])
     return buf.getvalue()
 
 

@@ -84,6 +84,55 @@ def test_a_single_value_cell_shows_no_spread(tmp_path):
     assert md[4] == "| particle | 0.250 (1) |"
 
 
+def test_best_of_shows_each_cells_maximum(tmp_path):
+    rows = (Row("particle", lambda task: [0.1, 0.7, 0.2], lambda task: {}),
+            Row("DiffuseBot", lambda task: [0.4, 0.5, 0.6], lambda task: {}))
+    out = write_table(TableSpec("Table 2", "stand-in", rows, ("crawling",), best_of=True), tmp_path)
+    md = out["md"].read_text().splitlines()
+    at = md.index("Best of each cell's attempts (the paper's measure):")
+    assert md[at + 4] == "| particle | **0.700** |" and md[at + 5] == "| DiffuseBot | 0.600 |"
+    assert "**0.500 ± 0.082 (3)**" in md[5]  # the main table still bolds the best mean
+    assert [r["max"] for r in csv.DictReader(io.StringIO(out["csv"].read_text()))] == ["0.7", "0.6"]
+    assert not any("Best of" in ln for ln in write_table(spec([]), tmp_path / "t1")["md"].read_text().splitlines())
+
+
+def test_table2_cells_are_one_baseline_attempt_per_seed(tmp_path, monkeypatch):
+    from diffusebot_cli.design.baselines import run as baseline_run
+
+    attempts, simulators = [], []
+
+    def fake_baseline(method, recipe, *, seed, inits, simulator):
+        attempts.append((method, recipe.task, seed, inits))
+        return SimpleNamespace(score=seed + 0.1 * len(method), failure="")
+
+    monkeypatch.setattr(baseline_run, "run_baseline", fake_baseline)
+    monkeypatch.setattr(baseline_run, "TaskSimulator", lambda recipe, arch: simulators.append(arch) or object())
+    monkeypatch.setattr(paper_tables.TableRun, "codesign_scores", lambda self, task: [9.0, 1.0, 2.0])
+    run = paper_tables.TableRun(tmp_path, n=3, seed=5)
+    table = select_rows(paper_tables.table2(run, ("crawling",)), ("voxel", "DiffuseBot"))
+    out = write_table(table, tmp_path)
+    assert attempts == [("voxel", "crawling", s, 1) for s in (5, 6, 7)]  # one initialisation per seed
+    assert len(simulators) == 1  # one simulator for the cell's attempts
+    cells = {r["method"]: r for r in csv.DictReader(io.StringIO(out["csv"].read_text()))}
+    assert cells["voxel"]["n"] == "3" and float(cells["voxel"]["max"]) == pytest.approx(7.5)
+    assert cells["DiffuseBot"]["n"] == "3" and cells["DiffuseBot"]["max"] == "9"  # every co-design sample
+    paired_rows = list(csv.DictReader(io.StringIO(out["paired_csv"].read_text())))
+    assert [(r["better"], r["worse"], r["n"]) for r in paired_rows] == [("DiffuseBot", "voxel", "3")]
+
+
+def test_the_code_key_reads_the_scoring_source_but_not_its_presentation():
+    from pathlib import Path
+
+    import diffusebot_cli
+    from diffusebot_cli.design.cache_key import scoring_files
+
+    root = Path(diffusebot_cli.__file__).parent
+    read = {f.relative_to(root).as_posix() for f in scoring_files(root)}
+    assert {"sim/mpm.py", "robotize/actuators.py", "prior/sampler.py", "design/baselines/run.py",
+            "runs/paper_tables.py", "runs/evaluate.py", "recipes.py"} <= read
+    assert not read & {"runs/table.py", "design/stats.py", "runs/picture.py", "runs/sheet.py", "sim/render.py"}
+
+
 def test_select_rows_keeps_the_named_methods_only(tmp_path):
     calls = []
     only_eo = select_rows(spec(calls), ("eo",))

@@ -51,9 +51,10 @@ from diffusebot_cli.design.baselines.representations import (
 )
 from diffusebot_cli.design.baselines.simulate import Outcome, Simulator, TaskSimulator
 from diffusebot_cli.design.codesign import codesign_times
+from diffusebot_cli.design.objective import EvalResult, worst_score
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.lattice import particle_lattice
-from diffusebot_cli.recipes import Recipe
+from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
 from diffusebot_cli.robotize.robot import Robot, particle_spacing
 from diffusebot_cli.sim.controllers import Controller, prescribed_controller
 
@@ -193,6 +194,39 @@ def run_baseline(
     best.init_scores = [r.score for r in results]
     best.init_steps = [r.init_steps[0] for r in results]
     return best
+
+
+class BaselineAttempt:
+    """One baseline initialisation as an evaluator for :func:`~diffusebot_cli.runs.evaluate.evaluate_all`:
+    the item is a run seed, the result that seed's single initialisation's final score (Table 2 at
+    the sample level, one attempt per seed, as DiffuseBot draws one sample per seed). Built from
+    plain data so it pickles to worker processes; the simulator is built once per worker."""
+
+    def __init__(self, method: str, config: dict, arch: str):
+        self.method, self.recipe = check_method(method), recipe_from_dict(config)
+        from diffusebot_cli.sim.runtime import check_arch
+
+        self.simulator = TaskSimulator(self.recipe, arch=check_arch(arch))
+        self.worst_score = worst_score(self.recipe.task)
+
+    def __call__(self, seed: int) -> EvalResult:
+        result = run_baseline(self.method, self.recipe, seed=int(seed), inits=1, simulator=self.simulator)
+        return EvalResult(score=result.score, message=result.failure)  # a failure there only stopped it early
+
+
+@dataclass(frozen=True)
+class BaselineAttemptFactory:
+    method: str
+    config: dict
+    arch: str
+
+    def __call__(self) -> BaselineAttempt:
+        return BaselineAttempt(self.method, self.config, self.arch)
+
+
+def attempt_factory(method: str, recipe: Recipe, arch: str | None = None) -> BaselineAttemptFactory:
+    """A picklable factory of :class:`BaselineAttempt` evaluators for ``method`` on ``recipe``'s task."""
+    return BaselineAttemptFactory(check_method(method), recipe_to_dict(recipe), arch or recipe.sim.arch)
 
 
 def _one_init(method: str, recipe: Recipe, lattice: Lattice, simulator: Simulator, steps: int, seed: int,
