@@ -13,7 +13,7 @@ profiles:
   paper:
     # The paper's numbers: Table 3 (embedding optimisation), Table 4 (diffusion as co-design).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.005, particles_per_cell: 2}  # ~8x the quick particles
-    baseline: {inits: 20}  # Table 2: best of 20 random initialisations
+    baseline: {inits: 20}  # `baseline`: best of 20 random initialisations (Table 2); `table` runs one per seed, n seeds
     robotize: {grid_resolution: 128, sap_iterations: 20, dpsr_sigma: 4.0}
     prior: {sampler: ddpm, steps: 128}
     embed_opt:
@@ -35,7 +35,7 @@ profiles:
   quick:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
-    baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
+    baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
     robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
     prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
@@ -63,7 +63,7 @@ profiles:
     # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
     # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
-    baseline: {inits: 2}  # CPU-sized: 2 initialisations (one costs ~11 rollouts with gradients)
+    baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
     robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
     prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
