@@ -240,7 +240,8 @@ def to_csv(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
 
 
 def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -> Path:
-    """Grouped bars (one group per task, one bar per method) with std error bars."""
+    """Grouped bars (one group per task, one bar per method) with std error bars; a cross at each
+    cell's best score when the table shows best-of-n."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -252,6 +253,9 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     for ax, task in zip(axes[0], spec.tasks):
         stats = [_stats(cells[(row.label, task)].scores) for row in spec.rows]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
+        if spec.best_of:  # the paper's measure: each cell's best attempt
+            ax.scatter(range(len(stats)), [max(cells[(row.label, task)].scores) for row in spec.rows], marker="x",
+                       color="black", zorder=3)
         labels = [row.label for row in spec.rows]
         for a, b in spec.orderings:  # a star over the better row for each ordering it wins significantly
             if significant(pairs[(a, b, task)]):
@@ -260,7 +264,11 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
         ax.set_title(task)
         ax.set_xticks([])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
-    fig.legend(handles, [row.label for row in spec.rows], loc="lower center", ncol=min(len(spec.rows), 6), fontsize=8)
+    names = [row.label for row in spec.rows]
+    if spec.best_of:
+        handles.append(plt.Line2D([], [], marker="x", color="black", linestyle=""))
+        names.append("best of n")
+    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 7), fontsize=8)
     fig.suptitle(f"{spec.name}: {spec.caption}", fontsize=10)
     fig.tight_layout(rect=(0, 0.12, 1, 0.95))
     with atomic_path(path) as tmp:
