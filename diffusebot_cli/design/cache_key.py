@@ -48,8 +48,8 @@ def weights_hash(weights: str | Path | None) -> str:
     return sha256_file(weights_file(weights))
 
 
-# the packages whose source decides a score: sampling, robotizing, simulation, the design loops
-_SCORING_SOURCE = ("prior", "robotize", "sim", "design", "runs", "shapes", "recipes.py")
+# the packages whose source decides a score: sampling, robotizing (and the particle lattice), simulation, the design loops
+_SCORING_SOURCE = ("prior", "robotize", "sim", "design", "runs", "shapes", "recipes.py", "lattice.py")
 # modules there that only present or test scores already made (tables' layout and statistics,
 # pictures): editing them must not throw away hours of cached cells
 _PRESENTATION = ("runs/table.py", "runs/picture.py", "runs/sheet.py", "design/stats.py", "sim/render.py")

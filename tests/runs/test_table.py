@@ -129,7 +129,7 @@ def test_the_code_key_reads_the_scoring_source_but_not_its_presentation():
     root = Path(diffusebot_cli.__file__).parent
     read = {f.relative_to(root).as_posix() for f in scoring_files(root)}
     assert {"sim/mpm.py", "robotize/actuators.py", "prior/sampler.py", "design/baselines/run.py",
-            "runs/paper_tables.py", "runs/evaluate.py", "recipes.py"} <= read
+            "runs/paper_tables.py", "runs/evaluate.py", "recipes.py", "lattice.py"} <= read
     assert not read & {"runs/table.py", "design/stats.py", "runs/picture.py", "runs/sheet.py", "sim/render.py"}
 
 
