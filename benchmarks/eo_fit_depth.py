@@ -31,8 +31,8 @@ from diffusebot_cli.prior.schedule import Schedule
 from diffusebot_cli.prior.train import denoising_loss
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.evaluate import evaluate_all
-from diffusebot_cli.runs.paper_tables import TableRun
 
 POOL_SEED = 10_000  # pool samples are seeded apart from the evaluation seeds 0..n-1
 

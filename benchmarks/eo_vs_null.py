@@ -37,8 +37,8 @@ from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.weights import load_prior
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.embed_opt import embed_opt_for_task
-from diffusebot_cli.runs.paper_tables import TableRun
 
 
 def compare(a_path: Path, b_path: Path) -> None:

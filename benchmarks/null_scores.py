@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from diffusebot_cli.prior.weights import load_prior
-from diffusebot_cli.runs.paper_tables import TableRun
+from diffusebot_cli.runs.cells import TableRun
 
 
 def main() -> None:

@@ -27,7 +27,8 @@ from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.caption_space import load_basis
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.prior.text import embed_prompts
-from diffusebot_cli.runs.paper_tables import MANUAL_TEXT, TableRun
+from diffusebot_cli.runs.cells import TableRun
+from diffusebot_cli.runs.paper_tables import MANUAL_TEXT
 
 PROMPTS = (
     "a quadruped with four short thick legs",

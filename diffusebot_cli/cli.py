@@ -453,17 +453,20 @@ def table_command(
     ),
     profile: ProfileOpt = "quick",
     tasks: Annotated[str, typer.Option("--tasks", help="comma-separated tasks")] = ",".join(TASKS),
-    tables: Annotated[str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5")] = "1,2,5",
+    tables: Annotated[
+        str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5, ablation (co-design's, crawling)")
+    ] = "1,2,5,ablation",
     n: Annotated[int, typer.Option("--n", help="samples (seeds) per cell")] = 20,
     rows: Annotated[str, typer.Option("--rows", help="only these methods, comma-separated (e.g. none,EO); default all")] = "",
     workers: WorkersOpt = 0,
     ray_address: RayAddressOpt = None,
     ray: RayOpt = False,
 ) -> None:
-    """Measure the paper's Tables 1, 2 and 5 and write them as Markdown, CSV and PNG."""
+    """Measure the paper's Tables 1, 2 and 5 and the co-design ablations; write them as Markdown, CSV and PNG."""
     from diffusebot_cli.recipes import recipe_path
+    from diffusebot_cli.runs.cells import TableRun
     from diffusebot_cli.runs.evaluate import fan_out
-    from diffusebot_cli.runs.paper_tables import TableRun, run_tables
+    from diffusebot_cli.runs.paper_tables import run_tables
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     for task in task_list:
@@ -476,7 +479,7 @@ def table_command(
                          tuple(r.strip() for r in rows.split(",") if r.strip()))
     for name, paths in written.items():
         typer.echo(paths["md"].read_text())  # verbatim Markdown: never wrapped or parsed as markup
-        console.status(f"Table {name}: {paths['md']}, {paths['csv']}, {paths['png']}")
+        console.status(f"{'Table ' + name if name.isdigit() else name}: {paths['md']}, {paths['csv']}, {paths['png']}")
 
 
 @app.command("export")

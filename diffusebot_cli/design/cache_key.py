@@ -52,7 +52,9 @@ def weights_hash(weights: str | Path | None) -> str:
 _SCORING_SOURCE = ("prior", "robotize", "sim", "design", "runs", "shapes", "recipes.py", "lattice.py")
 # modules there that only present or test scores already made (tables' layout and statistics,
 # pictures): editing them must not throw away hours of cached cells
-_PRESENTATION = ("runs/table.py", "runs/picture.py", "runs/sheet.py", "design/stats.py", "sim/render.py")
+_PRESENTATION = (
+    "runs/table.py", "runs/paper_tables.py", "runs/picture.py", "runs/sheet.py", "design/stats.py", "sim/render.py",
+)
 
 
 def scoring_files(root: Path) -> list[Path]:

@@ -15,6 +15,7 @@ from diffusebot_cli.design.cache_key import key_record, weights_hash
 from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs import cells as table_cells
 from diffusebot_cli.runs import paper_tables
 from diffusebot_cli.runs.embed_opt import checkpoint_parts, save_state
 from diffusebot_cli.runs.paper_tables import select_rows
@@ -107,8 +108,8 @@ def test_table2_cells_are_one_baseline_attempt_per_seed(tmp_path, monkeypatch):
 
     monkeypatch.setattr(baseline_run, "run_baseline", fake_baseline)
     monkeypatch.setattr(baseline_run, "TaskSimulator", lambda recipe, arch: simulators.append(arch) or object())
-    monkeypatch.setattr(paper_tables.TableRun, "codesign_scores", lambda self, task: [9.0, 1.0, 2.0])
-    run = paper_tables.TableRun(tmp_path, n=3, seed=5)
+    monkeypatch.setattr(table_cells.TableRun, "codesign_scores", lambda self, task, *variant: [9.0, 1.0, 2.0])
+    run = table_cells.TableRun(tmp_path, n=3, seed=5)
     table = select_rows(paper_tables.table2(run, ("crawling",)), ("voxel", "DiffuseBot"))
     out = write_table(table, tmp_path)
     assert attempts == [("voxel", "crawling", s, 1) for s in (5, 6, 7)]  # one initialisation per seed
@@ -129,8 +130,9 @@ def test_the_code_key_reads_the_scoring_source_but_not_its_presentation():
     root = Path(diffusebot_cli.__file__).parent
     read = {f.relative_to(root).as_posix() for f in scoring_files(root)}
     assert {"sim/mpm.py", "robotize/actuators.py", "prior/sampler.py", "design/baselines/run.py",
-            "runs/paper_tables.py", "runs/evaluate.py", "recipes.py", "lattice.py"} <= read
-    assert not read & {"runs/table.py", "design/stats.py", "runs/picture.py", "runs/sheet.py", "sim/render.py"}
+            "runs/cells.py", "runs/evaluate.py", "recipes.py", "lattice.py"} <= read
+    assert not read & {"runs/table.py", "runs/paper_tables.py", "design/stats.py", "runs/picture.py", "runs/sheet.py",
+                       "sim/render.py"}
 
 
 def test_select_rows_keeps_the_named_methods_only(tmp_path):
@@ -148,18 +150,44 @@ def test_select_rows_keeps_the_named_methods_only(tmp_path):
 def test_codesign_scores_are_computed_once_per_task(tmp_path, monkeypatch):
     calls = []
 
-    def fake_codesign(recipe, out, *, cond, n, seed, workers, ray_address):
+    def fake_codesign(recipe, out, *, cond, n, seed, post_hoc, workers, ray_address):
         calls.append((recipe.task, n, seed))
         return None, [SimpleNamespace(score=0.1 * (seed + i)) for i in range(n)]
 
-    monkeypatch.setattr(paper_tables, "codesign_for_task", fake_codesign)
-    monkeypatch.setattr(paper_tables.TableRun, "optimised", lambda self, task: None)
-    run = paper_tables.TableRun(tmp_path, n=3, seed=2)
+    monkeypatch.setattr(table_cells, "codesign_for_task", fake_codesign)
+    monkeypatch.setattr(table_cells.TableRun, "optimised", lambda self, task: None)
+    run = table_cells.TableRun(tmp_path, n=3, seed=2)
     first = run.codesign_scores("crawling")
     assert run.codesign_scores("crawling") == first == pytest.approx([0.2, 0.3, 0.4])
     assert calls == [("crawling", 3, 2)]
-    paper_tables.TableRun(tmp_path, n=4, seed=2).codesign_scores("crawling")  # another n: run again
+    table_cells.TableRun(tmp_path, n=4, seed=2).codesign_scores("crawling")  # another n: run again
     assert calls[-1] == ("crawling", 4, 2)
+
+
+def test_the_ablation_runs_each_codesign_variant_once_and_reuses_table_1s(tmp_path, monkeypatch):
+    calls = []
+
+    def fake_codesign(recipe, out, *, cond, n, seed, post_hoc, workers, ray_address):
+        calls.append((recipe.codesign.t_max, post_hoc, out.name))
+        return None, [SimpleNamespace(score=recipe.codesign.t_max * (1 + 0.01 * i) + post_hoc) for i in range(n)]
+
+    monkeypatch.setattr(table_cells, "codesign_for_task", fake_codesign)
+    monkeypatch.setattr(table_cells.TableRun, "optimised", lambda self, task: None)
+    monkeypatch.setattr(table_cells.TableRun, "sample_scores", lambda self, task, cond, weights=None: [0.0, 0.1])
+    run = table_cells.TableRun(tmp_path, profile="standard", n=2)
+    write_table(select_rows(paper_tables.table1(run, ("crawling",)), ("EO + CD",)), tmp_path)
+    assert calls == [(200, False, "crawling.h5")]
+    out = write_table(paper_tables.ablation(run), tmp_path)
+    assert calls[1:] == [(200, True, "crawling_post_hoc.h5"), (100, False, "crawling_t_max100.h5"),
+                         (400, False, "crawling_t_max400.h5")]  # the in-diffusion row read Table 1's samples
+    means = {r["method"]: float(r["mean"]) for r in csv.DictReader(io.StringIO(out["csv"].read_text()))}
+    assert means == pytest.approx({"EO": 0.05, "EO + CD (t_max 200)": 201.0, "post-hoc": 202.0,
+                                   "t_max 100": 100.5, "t_max 400": 402.0})
+    pairs = [(r["better"], r["worse"]) for r in csv.DictReader(io.StringIO(out["paired_csv"].read_text()))]
+    assert pairs == [("EO + CD (t_max 200)", "EO"), ("EO + CD (t_max 200)", "post-hoc"),
+                     ("EO + CD (t_max 200)", "t_max 100"), ("EO + CD (t_max 200)", "t_max 400")]
+    write_table(paper_tables.ablation(run), tmp_path)
+    assert len(calls) == 4  # all cached
 
 
 @pytest.fixture
@@ -169,9 +197,9 @@ def content(tmp_path, monkeypatch):
     state = SimpleNamespace(weights=tmp_path / "prior.safetensors", embedding=np.full(8, 0.5, np.float32),
                             patch=monkeypatch)
     state.weights.write_bytes(b"weights A")
-    monkeypatch.setattr(paper_tables.TableRun, "recipe",
-                        lambda self, task: load_recipe(task, self.profile, [f"prior.weights={state.weights}"]))
-    monkeypatch.setattr(paper_tables.TableRun, "optimised", lambda self, task: state.embedding)
+    monkeypatch.setattr(table_cells.TableRun, "recipe",
+                        lambda self, task, overrides=(): load_recipe(task, self.profile, [f"prior.weights={state.weights}"]))
+    monkeypatch.setattr(table_cells.TableRun, "optimised", lambda self, task: state.embedding)
     return state
 
 
@@ -184,7 +212,7 @@ CHANGES = [
     ("profile", LAST, None),
     ("weights", LAST, lambda c: c.weights.write_bytes(b"weights B")),  # the same path, other bytes
     ("embedding", LAST, lambda c: setattr(c, "embedding", c.embedding + 1)),
-    ("code", LAST, lambda c: c.patch.setattr(paper_tables, "code_hash", lambda: "a fixed simulator")),
+    ("code", LAST, lambda c: c.patch.setattr(table_cells, "code_hash", lambda: "a fixed simulator")),
 ]
 
 
@@ -195,11 +223,11 @@ def test_a_cell_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, co
         computed.append("EO" if cond.any() else "none")
         return [float(self.seed)] * self.n
 
-    monkeypatch.setattr(paper_tables.TableRun, "sample_scores", fake_scores)
+    monkeypatch.setattr(table_cells.TableRun, "sample_scores", fake_scores)
 
     def table(settings):
         computed.clear()
-        run = paper_tables.TableRun(tmp_path / "t", **settings)
+        run = table_cells.TableRun(tmp_path / "t", **settings)
         cells = compute_table(select_rows(paper_tables.table1(run, ("crawling",)), ("none", "EO")), run.folder)
         return set(computed), cells[("EO", "crawling")].scores
 
@@ -223,14 +251,14 @@ def test_a_cell_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, co
 def test_a_codesign_result_is_recomputed_when_its_content_changes(tmp_path, monkeypatch, content):
     calls = []
 
-    def fake_codesign(recipe, out, *, cond, n, seed, workers, ray_address):
+    def fake_codesign(recipe, out, *, cond, n, seed, post_hoc, workers, ray_address):
         calls.append((recipe.profile, n, seed, float(cond[0])))
         return None, [SimpleNamespace(score=float(seed + i)) for i in range(n)]
 
-    monkeypatch.setattr(paper_tables, "codesign_for_task", fake_codesign)
+    monkeypatch.setattr(table_cells, "codesign_for_task", fake_codesign)
 
     def scores(settings):
-        return paper_tables.TableRun(tmp_path, **settings).codesign_scores("crawling")
+        return table_cells.TableRun(tmp_path, **settings).codesign_scores("crawling")
 
     assert scores(BASE) == scores(BASE) == [0.0] and len(calls) == 1
     expected = 1
@@ -252,8 +280,8 @@ def test_committed_eo_cells_resume_the_table_without_running_embed_opt(tmp_path,
     def no_embed_opt(*args, **kwargs):
         raise AssertionError("embed-opt ran")
 
-    monkeypatch.setattr(paper_tables, "embed_opt_for_task", no_embed_opt)
-    run = paper_tables.TableRun(tmp_path, n=2, seed=3)
+    monkeypatch.setattr(table_cells, "embed_opt_for_task", no_embed_opt)
+    run = table_cells.TableRun(tmp_path, n=2, seed=3)
     spec = select_rows(paper_tables.table1(run, ("crawling",)), ("EO", "EO + CD"))
     for row, parts in (("eo", run.optimised_parts("crawling")), ("eo_cd", run.optimised_parts("crawling"))):
         cell = tmp_path / "cells" / "table_1" / row / "crawling.json"
@@ -261,7 +289,7 @@ def test_committed_eo_cells_resume_the_table_without_running_embed_opt(tmp_path,
         cell.write_text(json.dumps({"row": row, "task": "crawling", **key_record(**parts), "scores": [0.1, 0.2]}))
     cells = compute_table(spec, tmp_path)
     assert cells[("EO", "crawling")].scores == cells[("EO + CD", "crawling")].scores == [0.1, 0.2]
-    other = paper_tables.TableRun(tmp_path, n=2, seed=4)  # another seed: another embed-opt run, so it would run
+    other = table_cells.TableRun(tmp_path, n=2, seed=4)  # another seed: another embed-opt run, so it would run
     with pytest.raises(AssertionError, match="embed-opt ran"):
         compute_table(select_rows(paper_tables.table1(other, ("crawling",)), ("EO",)), tmp_path)
 
@@ -279,19 +307,19 @@ def test_the_table_runs_embed_opt_afresh_over_a_checkpoint_of_other_content(tmp_
         save_state(out, state, recipe, seed=0, mode="embedding", prompt="", parts=parts)
 
     resumed = []
-    monkeypatch.setattr(paper_tables, "embed_opt_for_task", lambda recipe, out, *, resume, **kw: resumed.append(resume))
+    monkeypatch.setattr(table_cells, "embed_opt_for_task", lambda recipe, out, *, resume, **kw: resumed.append(resume))
     checkpoint(recipe.embed_opt.epochs)
-    paper_tables.TableRun(tmp_path).embedding("crawling")
+    table_cells.TableRun(tmp_path).embedding("crawling")
     assert resumed == []  # complete and of the same content: reused
     for settings in ({"seed": 7}, {"profile": "paper"}):
-        paper_tables.TableRun(tmp_path, **settings).embedding("crawling")
+        table_cells.TableRun(tmp_path, **settings).embedding("crawling")
         assert resumed.pop() is False, settings  # run afresh, not resumed
     checkpoint(1)
-    paper_tables.TableRun(tmp_path).embedding("crawling")
+    table_cells.TableRun(tmp_path).embedding("crawling")
     assert resumed.pop() is True  # the same content, unfinished: resumed
     with h5py.File(out, "a") as fh:
         del fh.attrs["content_key"]  # a checkpoint from before keys
-    paper_tables.TableRun(tmp_path).embedding("crawling")
+    table_cells.TableRun(tmp_path).embedding("crawling")
     assert resumed.pop() is False
 
 
