@@ -1,0 +1,57 @@
+"""benchmarks/table_limits.py: the best prompt is chosen on the first seeds and tested on fresh ones."""
+
+import importlib.util
+import json
+
+import numpy as np
+import pytest
+
+from .conftest import REPO
+
+_spec = importlib.util.spec_from_file_location("table_limits", REPO / "benchmarks" / "table_limits.py")
+table_limits = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(table_limits)
+
+
+def _write_cell(folder, row, task, scores):
+    path = folder / "cells" / "table_1" / row / f"{task}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"scores": list(scores)}))
+
+
+def _probe(path, scores):
+    from diffusebot_cli.design.stats import paired
+
+    path.write_text(json.dumps({"scores": scores, "vs_null": {k: paired(v, scores["null"])
+                                                              for k, v in scores.items() if k != "null"}}))
+
+
+def test_the_chosen_prompt_is_tested_on_the_fresh_seeds(tmp_path):
+    rng = np.random.default_rng(0)
+    null = rng.normal(size=20)
+    for row, shift in (("none", 0.0), ("eo", 1.0), ("eo_cd", 1.0)):
+        _write_cell(tmp_path, row, "crawling", null + shift + 0.01 * rng.normal(size=20))
+    probes = tmp_path / "prompts"
+    probes.mkdir()
+    # "lucky" wins the first seeds; on fresh seeds it is level with null, and "steady" (not chosen) is ahead
+    _probe(probes / "crawling.json", {"null": list(null), "lucky": list(null + 2 + 0.1 * rng.normal(size=20)),
+                                      "steady": list(null + 1 + 0.1 * rng.normal(size=20))})
+    fresh = rng.normal(size=20)
+    _probe(probes / "crawling_confirm.json", {"null": list(fresh), "lucky": list(fresh + 0.1 * rng.normal(size=20))})
+    line = next(ln for ln in table_limits.limits_table(tmp_path, probes).splitlines() if ln.startswith("| crawling"))
+    cols = [c.strip() for c in line.split("|")[1:-1]]
+    assert cols[1].startswith("**+1.0") and not cols[2].startswith("**")  # EO ahead of none; CD level
+    assert cols[3] == "no checkpoint"
+    assert cols[4].startswith('"lucky" **+1.99') and cols[4].endswith("(best of 2)")
+    assert not cols[5].startswith("**")  # the chosen prompt, on fresh seeds: not ahead
+    assert table_limits.limits_table(tmp_path, tmp_path / "none").count("not measured") == 2
+
+
+def test_a_confirmation_without_the_chosen_prompt_is_refused(tmp_path):
+    _write_cell(tmp_path, "none", "crawling", [0.0, 1.0, 2.0])
+    probes = tmp_path / "prompts"
+    probes.mkdir()
+    _probe(probes / "crawling.json", {"null": [0.0, 1.0, 2.0], "a snake": [1.0, 2.0, 3.5]})
+    _probe(probes / "crawling_confirm.json", {"null": [0.0, 1.0, 2.0], "a wedge": [1.0, 2.0, 3.5]})
+    with pytest.raises(ValueError, match="holds no scores of 'a snake'"):
+        table_limits.limits_table(tmp_path, probes)
