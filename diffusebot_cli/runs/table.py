@@ -176,12 +176,13 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
     if spec.best_of:
-        top = {task: max(max(cells[(row.label, task)].scores) for row in spec.rows) for task in spec.tasks}
+        peak = {key: max(cell.scores) for key, cell in cells.items()}
+        top = {task: max(peak[(row.label, task)] for row in spec.rows) for task in spec.tasks}
         lines += ["", "Best of each cell's attempts (the paper's measure):", "",
                   "| method | " + " | ".join(spec.tasks) + " |", "|---|" + "---|" * len(spec.tasks)]
         for row in spec.rows:
-            values = [max(cells[(row.label, task)].scores) for task in spec.tasks]
-            parts = [f"**{v:.3f}**" if v == top[task] else f"{v:.3f}" for v, task in zip(values, spec.tasks)]
+            parts = [f"**{peak[(row.label, t)]:.3f}**" if peak[(row.label, t)] == top[t] else f"{peak[(row.label, t)]:.3f}"
+                     for t in spec.tasks]
             lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
     if spec.orderings:
         lines += [
