@@ -21,6 +21,7 @@ import io
 import json
 import math
 import re
+import textwrap
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -97,8 +98,21 @@ def _read_cell(path: Path) -> dict | None:
     return saved
 
 
+def _same_cell_elsewhere(folder: Path, row: str, task: str, parts: Parts) -> dict | None:
+    """The cell of the same row in another table computed from the same ``parts`` (Table 5's "EO" is
+    Table 1's), so that a table reuses it instead of recomputing it. The row must match as well as the
+    key: a co-design row's key is its embedding's, which the "EO" row shares."""
+    key = key_record(**parts)["key"]
+    for path in sorted((folder / "cells").glob(f"*/{_slug(row)}/{task}.json")):
+        saved = _read_cell(path)
+        if saved is not None and saved.get("key") == key:
+            return saved
+    return None
+
+
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
-    """Every cell of ``spec``: from the cache where its key matches, else computed, timed and cached."""
+    """Every cell of ``spec``: from the cache where its key matches (in this table's place, else any
+    cell with the same key), else computed, timed and cached."""
     cells: dict[tuple[str, str], Cell] = {}
     todo = [(row, task) for row in spec.rows for task in spec.tasks]
     with console.progress(f"{spec.name}", len(todo)) as bar:
@@ -107,6 +121,12 @@ def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
             parts = row.key(task)
             saved = _read_cell(path)
             stale = key_mismatch(saved, parts) if saved is not None else None
+            if saved is None or stale:
+                shared = _same_cell_elsewhere(folder, row.label, task, parts)
+                if shared is not None:
+                    saved, stale = {**shared, "row": row.label}, None
+                    with atomic_path(path) as tmp:
+                        tmp.write_text(json.dumps(saved))
             if saved is not None and stale is None:
                 cells[(row.label, task)] = Cell(saved["scores"], saved.get("wall_s"))
             else:
@@ -249,7 +269,8 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     import matplotlib.pyplot as plt
 
     pairs = paired_cells(spec, cells)
-    fig, axes = plt.subplots(1, len(spec.tasks), figsize=(3.0 * len(spec.tasks), 3.2), squeeze=False)
+    width = max(3.0 * len(spec.tasks), 6.0)  # inches; a one-task table still has room for its caption
+    fig, axes = plt.subplots(1, len(spec.tasks), figsize=(width, 3.6), squeeze=False)
     colors = plt.cm.tab10(np.arange(len(spec.rows)))
     for ax, task in zip(axes[0], spec.tasks):
         stats = [_stats(cells[(row.label, task)].scores) for row in spec.rows]
@@ -269,9 +290,12 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     if spec.best_of:
         handles.append(plt.Line2D([], [], marker="x", color="black", linestyle=""))
         names.append("best of n")
-    fig.legend(handles, names, loc="lower center", ncol=min(len(names), 7), fontsize=8)
-    fig.suptitle(f"{spec.name}: {spec.caption}", fontsize=10)
-    fig.tight_layout(rect=(0, 0.12, 1, 0.95))
+    columns = min(len(names), max(1, int(width / 1.8)))
+    legend_rows = math.ceil(len(names) / columns)
+    fig.legend(handles, names, loc="lower center", ncol=columns, fontsize=8)
+    title = textwrap.wrap(f"{spec.name}: {spec.caption}", width=int(width * 13))
+    fig.suptitle("\n".join(title), fontsize=10)
+    fig.tight_layout(rect=(0, 0.03 + 0.06 * legend_rows, 1, 1))
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)

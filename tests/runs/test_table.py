@@ -57,6 +57,27 @@ def test_resume_uses_cached_cells(tmp_path):
     assert "1.140 ± 0.070 (2)" in out["md"].read_text()
 
 
+def test_a_row_with_the_same_key_in_another_table_is_read_not_recomputed(tmp_path):
+    """Table 5's "EO" is Table 1's "EO": the second table copies the first's cell. A row of another
+    label with the same key (co-design's key is its embedding's) is computed, not copied."""
+    write_table(spec([]), tmp_path)
+    calls = []
+
+    def row(label, offset):
+        def fn(task):
+            calls.append(label)
+            return [offset]
+        return Row(label, fn, lambda task: {"offset": offset})
+
+    other = TableSpec("Table 5", "stand-in", (row("EO", 1.0), row("EO + CD", 1.0)), ("crawling",))
+    cells = compute_table(other, tmp_path)
+    assert calls == ["EO + CD"] and cells[("EO + CD", "crawling")].scores == [1.0]
+    assert cells[("EO", "crawling")].scores == pytest.approx([1.08, 1.24])  # Table 1's cell
+    copied = json.loads((tmp_path / "cells" / "table_5" / "eo" / "crawling.json").read_text())
+    assert copied["row"] == "EO" and copied["key"] == key_record(offset=1.0)["key"]
+    assert compute_table(other, tmp_path) and calls == ["EO + CD"]
+
+
 def test_cells_cached_without_a_time_are_counted_as_such(tmp_path):
     import json
 
