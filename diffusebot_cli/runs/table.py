@@ -279,10 +279,14 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
             ax.scatter(range(len(stats)), [max(cells[(row.label, task)].scores) for row in spec.rows], marker="x",
                        color="black", zorder=3)
         labels = [row.label for row in spec.rows]
-        for a, b in spec.orderings:  # a star over the better row for each ordering it wins significantly
+        beaten: dict[str, list[str]] = {}  # over the better row, a star for each ordering it wins significantly
+        for a, b in spec.orderings:
             if significant(pairs[(a, b, task)]):
-                i = labels.index(a)
-                ax.annotate(f"*>{b}", (i, stats[i][0] + stats[i][1]), ha="center", va="bottom", fontsize=7)
+                beaten.setdefault(a, []).append(b)
+        for a, rows in beaten.items():
+            i = labels.index(a)
+            ax.annotate("\n".join(f"*>{b}" for b in rows), (i, stats[i][0] + stats[i][1]), ha="center", va="bottom",
+                        fontsize=7)
         ax.set_title(task)
         ax.set_xticks([])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
