@@ -111,8 +111,8 @@ def _same_cell_elsewhere(folder: Path, row: str, task: str, parts: Parts) -> dic
 
 
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
-    """Every cell of ``spec``: from the cache where its key matches (in this table's place, else any
-    cell with the same key), else computed, timed and cached."""
+    """Every cell of ``spec``: from the cache where its key matches (in this table's place, else the
+    same row's in another table), else computed, timed and cached."""
     cells: dict[tuple[str, str], Cell] = {}
     todo = [(row, task) for row in spec.rows for task in spec.tasks]
     with console.progress(f"{spec.name}", len(todo)) as bar:
