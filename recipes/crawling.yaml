@@ -69,7 +69,7 @@ profiles:
   standard:
     # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
     # Table 1's cells at this profile (n = 20, 2 cores, uncontended; docs/RESULTS.md, ninth session; reproduced bit for bit in the tenth): none 0.9 min, EO 5.3 min, EO + CD 12.6 min.
-    # Table 2 at this profile: a baseline cell of 20 attempts 7.0-10.5 min (eleventh session).
+    # Table 2 at this profile: a baseline cell of 20 attempts 4.4-10.5 min (eleventh session).
     # Table 5: MT 0.9 min, FT 6.4 min; the ablations: post-hoc 8.0, t_max 100 9.8, t_max 400 18.4 min.
     # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
     # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). An EO run then took 8-15 min on 2 cores.
