@@ -195,6 +195,9 @@ def to_markdown(spec: TableSpec, cells: dict[tuple[str, str], Cell]) -> str:
             text = f"{mean:.3f} ({n})" if n == 1 else f"{mean:.3f} ± {std:.3f} ({n})"  # best-of cells hold one value
             parts.append(f"**{text}**" if mean == best[task] and len(spec.rows) > 1 else text)
         lines.append(f"| {row.label} | " + " | ".join(parts) + " |")
+    if len(spec.rows) > 1:
+        lines += ["", "Mean ± std (n) over the seeds; **bold**: the largest mean per task, not a test (the paired "
+                  "differences are)."]
     if spec.best_of:
         peak = {key: max(cell.scores) for key, cell in cells.items()}
         top = {task: max(peak[(row.label, task)] for row in spec.rows) for task in spec.tasks}
