@@ -32,7 +32,7 @@ import numpy as np
 
 from diffusebot_cli import console
 from diffusebot_cli.artifacts import atomic_path
-from diffusebot_cli.design.cache_key import Parts, key_mismatch, key_record
+from diffusebot_cli.design.cache_key import Parts, cache_key, key_mismatch, key_record
 from diffusebot_cli.design.stats import paired
 
 # row function: (task) -> scores of that method on that task
@@ -102,7 +102,7 @@ def _same_cell_elsewhere(folder: Path, row: str, task: str, parts: Parts) -> dic
     """The cell of the same row in another table computed from the same ``parts`` (Table 5's "EO" is
     Table 1's), so that a table reuses it instead of recomputing it. The row must match as well as the
     key: a co-design row's key is its embedding's, which the "EO" row shares."""
-    key = key_record(**parts)["key"]
+    key = cache_key(**parts)
     for path in sorted((folder / "cells").glob(f"*/{_slug(row)}/{task}.json")):
         saved = _read_cell(path)
         if saved is not None and saved.get("key") == key:
@@ -275,13 +275,13 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
     width = max(3.0 * len(spec.tasks), 6.0)  # inches; a one-task table still has room for its caption
     fig, axes = plt.subplots(1, len(spec.tasks), figsize=(width, 3.6), squeeze=False)
     colors = plt.cm.tab10(np.arange(len(spec.rows)))
+    labels = [row.label for row in spec.rows]
     for ax, task in zip(axes[0], spec.tasks):
         stats = [_stats(cells[(row.label, task)].scores) for row in spec.rows]
         ax.bar(range(len(stats)), [s[0] for s in stats], yerr=[s[1] for s in stats], color=colors, capsize=3)
         if spec.best_of:  # the paper's measure: each cell's best attempt
             ax.scatter(range(len(stats)), [max(cells[(row.label, task)].scores) for row in spec.rows], marker="x",
                        color="black", zorder=3)
-        labels = [row.label for row in spec.rows]
         beaten: dict[str, list[str]] = {}  # over the better row, a star for each ordering it wins significantly
         for a, b in spec.orderings:
             if significant(pairs[(a, b, task)]):
@@ -293,7 +293,7 @@ def bar_chart(spec: TableSpec, cells: dict[tuple[str, str], Cell], path: Path) -
         ax.set_title(task)
         ax.set_xticks([])
     handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in colors]
-    names = [row.label for row in spec.rows]
+    names = list(labels)
     if spec.best_of:
         handles.append(plt.Line2D([], [], marker="x", color="black", linestyle=""))
         names.append("best of n")
