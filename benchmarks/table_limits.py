@@ -1,4 +1,4 @@
-"""What limits Table 1's orderings per task: the evidence beside each cell, in one Markdown table.
+"""What limits Table 1's orderings and Table 2's ranking per task: the evidence beside each cell.
 
 For each task it puts next to Table 1's paired differences (EO - none, EO + CD - EO) two probes:
 
@@ -16,6 +16,14 @@ For each task it puts next to Table 1's paired differences (EO - none, EO + CD -
 
 Probe files: ``<probes>/<task>.json`` (seeds 0-19) and ``<probes>/<task>_confirm.json`` (seeds 20-39),
 as ``prompt_conditions.py -o`` writes them. A task without them gets "not measured".
+
+With ``--table2`` it writes Table 2's limits instead: per task, the baseline with the largest mean,
+and against it DiffuseBot (EO + CD), the prior's own samples (Table 1's none row: where the prior
+starts), and the co-design ablation's t_max 400 (twice the gradient steps of t_max 200: does more
+budget close the gap?); beside them what DiffuseBot's loops add over the prior (EO + CD - none) and
+what the doubled budget adds (t_max 400 - t_max 200).
+
+    python benchmarks/table_limits.py --table2 --folder results/standard -o results/standard/limits_table2.md
 """
 
 from __future__ import annotations
@@ -23,6 +31,8 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+
+import numpy as np
 
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.stats import paired
@@ -37,9 +47,13 @@ def _diff(r: dict) -> str:
     return f"**{text}**" if r["mean_diff"] > 0 and r["p_wilcoxon"] < 0.05 else text
 
 
-def _cell(folder: Path, row: str, task: str) -> list[float] | None:
-    path = folder / "cells" / "table_1" / row / f"{task}.json"
+def _cell(folder: Path, row: str, task: str, table: str = "table_1") -> list[float] | None:
+    path = folder / "cells" / table / row / f"{task}.json"
     return json.loads(path.read_text())["scores"] if path.exists() else None
+
+
+def _diff_or_missing(a: list[float] | None, b: list[float] | None) -> str:
+    return _diff(paired(a, b)) if a is not None and b is not None else "not measured"
 
 
 def _curve(folder: Path, task: str, profile: str) -> str:
@@ -85,14 +99,44 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
+BASELINES = ("particle", "voxel", "implicit", "cppn", "diffaqua")
+
+
+def table2_limits(folder: Path, tasks: tuple[str, ...] = TASKS) -> str:
+    """The Markdown table of Table 2's limits: one line per task with every baseline cell in ``folder``."""
+    lines = [
+        "| task | best baseline (mean) | DiffuseBot - it | prior's samples (none) - it | t_max 400 - it | "
+        "DiffuseBot - none | t_max 400 - t_max 200 |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for task in tasks:
+        cells = {b: _cell(folder, b, task, "table_2") for b in BASELINES}
+        if any(v is None for v in cells.values()):
+            continue
+        best = max(cells, key=lambda b: float(np.mean(cells[b])))
+        ours = _cell(folder, "diffusebot", task, "table_2")
+        none = _cell(folder, "none", task)
+        wide = _cell(folder, "t_max_400", task, "ablation")
+        narrow = _cell(folder, "eo_cd_t_max_200", task, "ablation")
+        lines.append(
+            f"| {task} | {best} ({np.mean(cells[best]):.4f}) | {_diff_or_missing(ours, cells[best])} | "
+            f"{_diff_or_missing(none, cells[best])} | {_diff_or_missing(wide, cells[best])} | "
+            f"{_diff_or_missing(ours, none)} | {_diff_or_missing(wide, narrow)} |")
+    note = ("Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05). "
+            "\"it\" is the task's best baseline by mean; the best of five is chosen on these seeds, "
+            "so the gap to it is, if anything, overstated.")
+    return "\n".join(lines) + "\n\n" + note + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--folder", type=Path, default=Path("results/standard"), help="the table's run folder")
     parser.add_argument("--probes", type=Path, default=Path("results/standard/prompts"))
     parser.add_argument("--profile", default="standard")
+    parser.add_argument("--table2", action="store_true", help="Table 2's limits instead of Table 1's")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
-    text = limits_table(args.folder, args.probes, args.profile)
+    text = table2_limits(args.folder) if args.table2 else limits_table(args.folder, args.probes, args.profile)
     print(text)
     if args.output:
         with atomic_path(args.output) as tmp:

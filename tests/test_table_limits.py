@@ -13,8 +13,8 @@ table_limits = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(table_limits)
 
 
-def _write_cell(folder, row, task, scores):
-    path = folder / "cells" / "table_1" / row / f"{task}.json"
+def _write_cell(folder, row, task, scores, table="table_1"):
+    path = folder / "cells" / table / row / f"{task}.json"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps({"scores": list(scores)}))
 
@@ -55,3 +55,21 @@ def test_a_confirmation_without_the_chosen_prompt_is_refused(tmp_path):
     _probe(probes / "crawling_confirm.json", {"null": [0.0, 1.0, 2.0], "a wedge": [1.0, 2.0, 3.5]})
     with pytest.raises(ValueError, match="holds no scores of 'a snake'"):
         table_limits.limits_table(tmp_path, probes)
+
+
+def test_table2_limits_measure_against_the_baseline_with_the_largest_mean(tmp_path):
+    rng = np.random.default_rng(1)
+    base = rng.normal(size=20)
+    for i, name in enumerate(table_limits.BASELINES):
+        _write_cell(tmp_path, name, "landing", base + i + 0.01 * rng.normal(size=20), "table_2")
+    _write_cell(tmp_path, "diffusebot", "landing", base + 5 + 0.01 * rng.normal(size=20), "table_2")
+    _write_cell(tmp_path, "none", "landing", base + 0.01 * rng.normal(size=20))
+    _write_cell(tmp_path, "voxel", "crawling", base, "table_2")  # a task without every baseline: left out
+    text = table_limits.table2_limits(tmp_path)
+    assert "| crawling" not in text
+    cols = [c.strip() for c in next(ln for ln in text.splitlines() if ln.startswith("| landing")).split("|")[1:-1]]
+    assert cols[1].startswith("diffaqua (")  # the last baseline has the largest mean
+    assert cols[2].startswith(("**+1.00", "**+0.99"))  # DiffuseBot one ahead of it
+    assert cols[3].startswith("-4.0") and not cols[3].startswith("**")  # the prior's samples behind it
+    assert cols[4] == "not measured" and cols[6] == "not measured"  # no t_max ablation on this task
+    assert cols[5].startswith(("**+5.00", "**+4.99"))
