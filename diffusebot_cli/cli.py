@@ -32,7 +32,8 @@ class RunOptions:
     debug: bool = False
 
 RecipeOpt = Annotated[Path | None, typer.Option("--recipe", help="recipe YAML file (default: recipes/<task>.yaml)")]
-ProfileOpt = Annotated[str, typer.Option("--profile", help="recipe profile: quick (CPU-sized) or paper")]
+ProfileOpt = Annotated[str, typer.Option(
+    "--profile", help="recipe profile: quick (CPU-sized), standard (quick with Table 3's top-k, buffer and batch) or paper")]
 SetOpt = Annotated[list[str] | None, typer.Option("--set", help="override a recipe key, e.g. --set codesign.mcmc_steps=3")]
 
 
