@@ -19,11 +19,13 @@ as ``prompt_conditions.py -o`` writes them. A task without them gets "not measur
 
 With ``--table2`` it writes Table 2's limits instead: per task, the baseline with the largest mean,
 and against it DiffuseBot (EO + CD), the prior's own samples (Table 1's none row: where the prior
-starts), and the co-design ablation's t_max 400 (twice the gradient steps of t_max 200: does more
+starts), the prompt probe's best prompt (the best condition found for the prior), and the co-design
+ablation's t_max 400 (twice the gradient steps of t_max 200: does more
 budget close the gap?); beside them what DiffuseBot's loops add over the prior (EO + CD - none) and
 what the doubled budget adds (t_max 400 - t_max 200).
 
-    python benchmarks/table_limits.py --table2 --folder results/standard -o results/standard/limits_table2.md
+    python benchmarks/table_limits.py --table2 --folder results/standard --probes results/standard/prompts \
+        -o results/standard/limits_table2.md
 """
 
 from __future__ import annotations
@@ -65,12 +67,17 @@ def _curve(folder: Path, task: str, profile: str) -> str:
             f"{h['topk_mean_score'][0]:.4f} -> {h['topk_mean_score'][-1]:.4f}")
 
 
+def _chosen_prompt(vs_null: dict) -> str:
+    """The probe's best prompt: the largest mean difference to null on the first seeds."""
+    return max(vs_null, key=lambda k: vs_null[k]["mean_diff"])
+
+
 def _probe(probes: Path, task: str) -> tuple[str, str]:
     first, confirm = probes / f"{task}.json", probes / f"{task}_confirm.json"
     if not first.exists():
         return "not measured", "not measured"
     vs_null = json.loads(first.read_text())["vs_null"]
-    best = max(vs_null, key=lambda k: vs_null[k]["mean_diff"])
+    best = _chosen_prompt(vs_null)
     chosen = f"\"{best}\" {_diff(vs_null[best])} (best of {len(vs_null)})"
     if not confirm.exists():
         return chosen, "not measured"
@@ -102,12 +109,20 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
 BASELINES = ("particle", "voxel", "implicit", "cppn", "diffaqua")
 
 
-def table2_limits(folder: Path, tasks: tuple[str, ...] = TASKS) -> str:
+def _best_prompt_scores(probes: Path, task: str) -> list[float] | None:
+    path = probes / f"{task}.json"
+    if not path.exists():
+        return None
+    probe = json.loads(path.read_text())
+    return probe["scores"][_chosen_prompt(probe["vs_null"])]
+
+
+def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) -> str:
     """The Markdown table of Table 2's limits: one line per task with every baseline cell in ``folder``."""
     lines = [
-        "| task | best baseline (mean) | DiffuseBot - it | prior's samples (none) - it | t_max 400 - it | "
-        "DiffuseBot - none | t_max 400 - t_max 200 |",
-        "|---|---|---|---|---|---|---|",
+        "| task | best baseline (mean) | DiffuseBot - it | prior's samples (none) - it | prior's best prompt - it | "
+        "t_max 400 - it | DiffuseBot - none | t_max 400 - t_max 200 |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
         cells = {b: _cell(folder, b, task, "table_2") for b in BASELINES}
@@ -120,11 +135,13 @@ def table2_limits(folder: Path, tasks: tuple[str, ...] = TASKS) -> str:
         narrow = _cell(folder, "eo_cd_t_max_200", task, "ablation")
         lines.append(
             f"| {task} | {best} ({np.mean(cells[best]):.4f}) | {_diff_or_missing(ours, cells[best])} | "
-            f"{_diff_or_missing(none, cells[best])} | {_diff_or_missing(wide, cells[best])} | "
+            f"{_diff_or_missing(none, cells[best])} | {_diff_or_missing(_best_prompt_scores(probes, task), cells[best])} | "
+            f"{_diff_or_missing(wide, cells[best])} | "
             f"{_diff_or_missing(ours, none)} | {_diff_or_missing(wide, narrow)} |")
     note = ("Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05). "
             "\"it\" is the task's best baseline by mean; the best of five is chosen on these seeds, "
-            "so the gap to it is, if anything, overstated.")
+            "so the gap to it is, if anything, overstated. The best prompt is the prompt probe's best of five "
+            "on seeds 0-19 (chosen on them: its gap, if anything, understated).")
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
@@ -136,7 +153,7 @@ def main() -> None:
     parser.add_argument("--table2", action="store_true", help="Table 2's limits instead of Table 1's")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
-    text = table2_limits(args.folder) if args.table2 else limits_table(args.folder, args.probes, args.profile)
+    text = table2_limits(args.folder, args.probes) if args.table2 else limits_table(args.folder, args.probes, args.profile)
     print(text)
     if args.output:
         with atomic_path(args.output) as tmp:

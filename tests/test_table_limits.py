@@ -65,11 +65,17 @@ def test_table2_limits_measure_against_the_baseline_with_the_largest_mean(tmp_pa
     _write_cell(tmp_path, "diffusebot", "landing", base + 5 + 0.01 * rng.normal(size=20), "table_2")
     _write_cell(tmp_path, "none", "landing", base + 0.01 * rng.normal(size=20))
     _write_cell(tmp_path, "voxel", "crawling", base, "table_2")  # a task without every baseline: left out
-    text = table_limits.table2_limits(tmp_path)
+    probes = tmp_path / "prompts"
+    probes.mkdir()
+    # the probe's best prompt is the one furthest ahead of null, here 2 behind the best baseline
+    _probe(probes / "landing.json", {"null": list(base), "a disk": list(base + 1 + 0.01 * rng.normal(size=20)),
+                                     "a block": list(base + 2 + 0.01 * rng.normal(size=20))})
+    text = table_limits.table2_limits(tmp_path, probes)
     assert "| crawling" not in text
     cols = [c.strip() for c in next(ln for ln in text.splitlines() if ln.startswith("| landing")).split("|")[1:-1]]
     assert cols[1].startswith("diffaqua (")  # the last baseline has the largest mean
     assert cols[2].startswith(("**+1.00", "**+0.99"))  # DiffuseBot one ahead of it
     assert cols[3].startswith("-4.0") and not cols[3].startswith("**")  # the prior's samples behind it
-    assert cols[4] == "not measured" and cols[6] == "not measured"  # no t_max ablation on this task
-    assert cols[5].startswith(("**+5.00", "**+4.99"))
+    assert cols[4].startswith(("-2.00", "-1.99"))
+    assert cols[5] == "not measured" and cols[7] == "not measured"  # no t_max ablation on this task
+    assert cols[6].startswith(("**+5.00", "**+4.99"))
