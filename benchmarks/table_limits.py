@@ -20,9 +20,9 @@ as ``prompt_conditions.py -o`` writes them. A task without them gets "not measur
 With ``--table2`` it writes Table 2's limits instead: per task, the baseline with the largest mean,
 and against it DiffuseBot (EO + CD), the prior's own samples (Table 1's none row: where the prior
 starts), the prompt probe's best prompt (the best condition found for the prior), and the co-design
-ablation's t_max 400 (twice the gradient steps of t_max 200: does more
-budget close the gap?); beside them what DiffuseBot's loops add over the prior (EO + CD - none) and
-what the doubled budget adds (t_max 400 - t_max 200).
+ablation's "twice t_max" (co-design from twice the recipe's t_max: about twice the simulations;
+does more budget close the gap?); beside them what DiffuseBot's loops add over the prior
+(EO + CD - none) and what the doubled budget adds (twice t_max - t_max).
 
     python benchmarks/table_limits.py --table2 --folder results/standard --probes results/standard/prompts \
         -o results/standard/limits_table2.md
@@ -121,7 +121,7 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
     """The Markdown table of Table 2's limits: one line per task with every baseline cell in ``folder``."""
     lines = [
         "| task | best baseline (mean) | DiffuseBot - it | prior's samples (none) - it | prior's best prompt - it | "
-        "t_max 400 - it | DiffuseBot - none | t_max 400 - t_max 200 |",
+        "twice t_max - it | DiffuseBot - none | twice t_max - t_max |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
@@ -131,8 +131,8 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
         best = max(cells, key=lambda b: float(np.mean(cells[b])))
         ours = _cell(folder, "diffusebot", task, "table_2")
         none = _cell(folder, "none", task)
-        wide = _cell(folder, "t_max_400", task, "ablation")
-        narrow = _cell(folder, "eo_cd_t_max_200", task, "ablation")
+        wide = _cell(folder, "twice_t_max", task, "ablation")
+        narrow = _cell(folder, "eo_cd", task, "ablation")
         lines.append(
             f"| {task} | {best} ({np.mean(cells[best]):.4f}) | {_diff_or_missing(ours, cells[best])} | "
             f"{_diff_or_missing(none, cells[best])} | {_diff_or_missing(_best_prompt_scores(probes, task), cells[best])} | "

@@ -453,9 +453,10 @@ def table_command(
         "runs/table"
     ),
     profile: ProfileOpt = "quick",
-    tasks: Annotated[str, typer.Option("--tasks", help="comma-separated tasks")] = ",".join(TASKS),
+    tasks: Annotated[str, typer.Option(
+        "--tasks", help="comma-separated tasks (default: Tables 1 and 2 on all six, the ablation on crawling)")] = "",
     tables: Annotated[
-        str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5, ablation (co-design's, crawling)")
+        str, typer.Option("--tables", help="comma-separated tables: 1, 2, 5 (crawling) and ablation (co-design's)")
     ] = "1,2,5,ablation",
     n: Annotated[int, typer.Option("--n", help="samples (seeds) per cell")] = 20,
     rows: Annotated[str, typer.Option("--rows", help="only these methods, comma-separated (e.g. none,EO); default all")] = "",

@@ -7,11 +7,13 @@ which computes the scores and keys the cells, so this module is not part of the 
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from diffusebot_cli.design.baselines import METHODS as BASELINES
+from diffusebot_cli.recipes import TASKS
 from diffusebot_cli.runs.cells import TableRun
-from diffusebot_cli.runs.table import TableSpec
+from diffusebot_cli.runs.table import Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)
 MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
@@ -53,27 +55,35 @@ def table5(run: TableRun) -> TableSpec:
     )
 
 
-def ablation(run: TableRun) -> TableSpec:
-    """The co-design ablations (crawling, paper Sec. 4.4 and Fig. 6 left): co-design inside the
+def ablation(run: TableRun, tasks: tuple[str, ...] = ("crawling",)) -> TableSpec:
+    """The co-design ablations (paper Sec. 4.4 and Fig. 6 left, on crawling): co-design inside the
     diffusion from the recipe's t_max against the same simulator steps after sampling (post-hoc), and
-    co-design started at half and at twice that t_max (every ``codesign.delta_t``, so their number
-    of simulations differs, as in the paper's sweep). Every row starts from the optimised embedding
-    of Table 1's EO row; the in-diffusion row is Table 1's "EO + CD" cell."""
-    t_max = run.recipe("crawling").codesign.t_max
-    sweep = {f"t_max {t}": (f"codesign.t_max={t}",) for t in (t_max // 2, 2 * t_max)}
-    in_diffusion = f"EO + CD (t_max {t_max})"
+    co-design started at half and at twice each task's t_max (every ``codesign.delta_t``, so their
+    number of simulations differs, as in the paper's sweep). Every row starts from the optimised
+    embedding of Table 1's EO row; the in-diffusion row is Table 1's "EO + CD" cell."""
+
+    def t_max_row(label: str, t_max_of: Callable[[int], int]) -> Row:
+        def overrides(task: str) -> tuple[str, ...]:
+            return (f"codesign.t_max={t_max_of(run.recipe(task).codesign.t_max)}",)
+
+        return Row(label, lambda task: run.codesign_scores(task, False, overrides(task)),
+                   lambda task: run.codesign_parts(task, False, overrides(task)))
+
     rows = (
         run.optimised_row("EO"),
-        run.codesign_row(in_diffusion),
+        run.codesign_row("EO + CD"),
         run.codesign_row("post-hoc", post_hoc=True),
-        *(run.codesign_row(label, overrides=overrides) for label, overrides in sweep.items()),
+        t_max_row("half t_max", lambda t: t // 2),
+        t_max_row("twice t_max", lambda t: 2 * t),
     )
+    t_maxes = ", ".join(f"{task} {run.recipe(task).codesign.t_max}" for task in tasks)
     return TableSpec(
         "Ablation",
-        "co-design inside the diffusion vs post-hoc, and its starting time t_max (crawling)",
+        f"co-design inside the diffusion (EO + CD, from the recipe's t_max: {t_maxes}) vs post-hoc, "
+        "and from half and twice that t_max",
         rows,
-        ("crawling",),
-        orderings=((in_diffusion, "EO"), (in_diffusion, "post-hoc"), *((in_diffusion, label) for label in sweep)),
+        tasks,
+        orderings=(("EO + CD", "EO"), ("EO + CD", "post-hoc"), ("EO + CD", "half t_max"), ("EO + CD", "twice t_max")),
     )
 
 
@@ -96,15 +106,17 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
 
 
 def run_tables(
-    run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...], rows: tuple[str, ...] = ()
+    run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...] = (), rows: tuple[str, ...] = ()
 ) -> dict[str, dict[str, Path]]:
     """Compute and write the requested tables (``1``, ``2``, ``5``, ``ablation``) into the run folder,
-    each restricted to ``rows`` (method labels) when given."""
+    each restricted to ``rows`` (method labels) when given. ``tasks``: Tables 1 and 2 and the
+    ablation on these; none given, Tables 1 and 2 on all six and the ablation on crawling, the
+    paper's. Table 5 is crawling's (its manual text is)."""
     from diffusebot_cli.errors import DiffusebotError
     from diffusebot_cli.runs.table import write_table
 
-    builders = {"1": lambda: table1(run, tasks), "2": lambda: table2(run, tasks), "5": lambda: table5(run),
-                "ablation": lambda: ablation(run)}
+    builders = {"1": lambda: table1(run, tasks or TASKS), "2": lambda: table2(run, tasks or TASKS),
+                "5": lambda: table5(run), "ablation": lambda: ablation(run, tasks or ("crawling",))}
     unknown = [t for t in tables if t not in builders]
     if unknown:
         raise DiffusebotError(f"`tables`: unknown table '{unknown[0]}' (expected 1, 2, 5 or ablation)")

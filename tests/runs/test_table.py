@@ -14,7 +14,7 @@ from diffusebot_cli.design.buffer import Buffer
 from diffusebot_cli.design.cache_key import key_record, weights_hash
 from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState
 from diffusebot_cli.errors import DiffusebotError
-from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.recipes import TASKS, load_recipe
 from diffusebot_cli.runs import cells as table_cells
 from diffusebot_cli.runs import paper_tables
 from diffusebot_cli.runs.embed_opt import checkpoint_parts, save_state
@@ -202,13 +202,28 @@ def test_the_ablation_runs_each_codesign_variant_once_and_reuses_table_1s(tmp_pa
     assert calls[1:] == [(200, True, "crawling_post_hoc.h5"), (100, False, "crawling_t_max100.h5"),
                          (400, False, "crawling_t_max400.h5")]  # the in-diffusion row read Table 1's samples
     means = {r["method"]: float(r["mean"]) for r in csv.DictReader(io.StringIO(out["csv"].read_text()))}
-    assert means == pytest.approx({"EO": 0.05, "EO + CD (t_max 200)": 201.0, "post-hoc": 202.0,
-                                   "t_max 100": 100.5, "t_max 400": 402.0})
+    assert means == pytest.approx({"EO": 0.05, "EO + CD": 201.0, "post-hoc": 202.0,
+                                   "half t_max": 100.5, "twice t_max": 402.0})
     pairs = [(r["better"], r["worse"]) for r in csv.DictReader(io.StringIO(out["paired_csv"].read_text()))]
-    assert pairs == [("EO + CD (t_max 200)", "EO"), ("EO + CD (t_max 200)", "post-hoc"),
-                     ("EO + CD (t_max 200)", "t_max 100"), ("EO + CD (t_max 200)", "t_max 400")]
+    assert pairs == [("EO + CD", "EO"), ("EO + CD", "post-hoc"), ("EO + CD", "half t_max"), ("EO + CD", "twice t_max")]
     write_table(paper_tables.ablation(run), tmp_path)
     assert len(calls) == 4  # all cached
+    # on another task the sweep starts from that task's t_max (landing's is 150)
+    write_table(select_rows(paper_tables.ablation(run, ("landing",)), ("twice t_max",)), tmp_path)
+    assert calls[4:] == [(300, False, "landing_t_max300.h5")]
+
+
+def test_each_table_runs_on_its_own_tasks_unless_tasks_are_named(tmp_path, monkeypatch):
+    from diffusebot_cli.runs import table as table_module
+
+    written = {}
+    monkeypatch.setattr(table_module, "write_table", lambda spec, folder: written.setdefault(spec.name, spec.tasks))
+    run = table_cells.TableRun(tmp_path, profile="standard", n=2)
+    paper_tables.run_tables(run, ("1", "2", "5", "ablation"))
+    assert written == {"Table 1": TASKS, "Table 2": TASKS, "Table 5": ("crawling",), "Ablation": ("crawling",)}
+    written.clear()
+    paper_tables.run_tables(run, ("1", "5", "ablation"), ("landing",))
+    assert written == {"Table 1": ("landing",), "Table 5": ("crawling",), "Ablation": ("landing",)}
 
 
 @pytest.fixture
