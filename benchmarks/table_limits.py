@@ -17,12 +17,19 @@ For each task it puts next to Table 1's paired differences (EO - none, EO + CD -
 Probe files: ``<probes>/<task>.json`` (seeds 0-19) and ``<probes>/<task>_confirm.json`` (seeds 20-39),
 as ``prompt_conditions.py -o`` writes them. A task without them gets "not measured".
 
-With ``--table2`` it writes Table 2's limits instead: per task, the baseline with the largest mean,
-and against it DiffuseBot (EO + CD), the prior's own samples (Table 1's none row: where the prior
-starts), the prompt probe's best prompt (the best condition found for the prior), and the co-design
-ablation's "twice t_max" (co-design from twice the recipe's t_max: about twice the simulations;
-does more budget close the gap?); beside them what DiffuseBot's loops add over the prior
-(EO + CD - none) and what the doubled budget adds (twice t_max - t_max).
+With ``--table2`` it writes Table 2's limits instead. Per task, the baseline with the largest mean
+and against it:
+
+- DiffuseBot (EO + CD);
+- that baseline's own initial designs (``benchmarks/baseline_start.py``, read from
+  ``<folder>/baseline_start/<task>.json``): what its optimisation adds, and the prior's own samples
+  (Table 1's none row) against them. Does the baseline win by where it starts or by its steps?
+- the prompt probe's best prompt (the best condition found for the prior);
+- the co-design ablation's "twice t_max" (twice the recipe's t_max: about twice the simulations).
+  Does more budget close the gap?
+
+and beside them what DiffuseBot's loops add over the prior (EO + CD - none) and what the doubled
+budget adds (twice t_max - t_max).
 
     python benchmarks/table_limits.py --table2 --folder results/standard --probes results/standard/prompts \
         -o results/standard/limits_table2.md
@@ -117,12 +124,26 @@ def _best_prompt_scores(probes: Path, task: str) -> list[float] | None:
     return probe["scores"][_chosen_prompt(probe["vs_null"])]
 
 
+def _starts(folder: Path, task: str, method: str) -> list[float] | None:
+    """``method``'s start scores on ``task`` (``benchmarks/baseline_start.py``), checked against the
+    key parts of the Table 2 cell they pair with; None where not measured."""
+    path = folder / "baseline_start" / f"{task}.json"
+    if not path.exists():
+        return None
+    starts = json.loads(path.read_text())
+    cell = json.loads((folder / "cells" / "table_2" / method / f"{task}.json").read_text())
+    if starts["parts"] != {k: v for k, v in cell["parts"].items() if k != "baseline"}:
+        raise ValueError(f"{path}: measured on other content than its Table 2 cell ({method}, {task})")
+    return starts["scores"].get(method)
+
+
 def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) -> str:
     """The Markdown table of Table 2's limits: one line per task with every baseline cell in ``folder``."""
     lines = [
-        "| task | best baseline (mean) | DiffuseBot - it | prior's samples (none) - it | prior's best prompt - it | "
-        "twice t_max - it | DiffuseBot - none | twice t_max - t_max |",
-        "|---|---|---|---|---|---|---|---|",
+        "| task | best baseline (mean) | DiffuseBot - it | its optimisation: final - start | "
+        "prior's samples (none) - its start | prior's best prompt - it | twice t_max - it | DiffuseBot - none | "
+        "twice t_max - t_max |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
         cells = {b: _cell(folder, b, task, "table_2") for b in BASELINES}
@@ -131,16 +152,19 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
         best = max(cells, key=lambda b: float(np.mean(cells[b])))
         ours = _cell(folder, "diffusebot", task, "table_2")
         none = _cell(folder, "none", task)
+        start = _starts(folder, task, best)
         wide = _cell(folder, "twice_t_max", task, "ablation")
         narrow = _cell(folder, "eo_cd", task, "ablation")
         lines.append(
             f"| {task} | {best} ({np.mean(cells[best]):.4f}) | {_diff_or_missing(ours, cells[best])} | "
-            f"{_diff_or_missing(none, cells[best])} | {_diff_or_missing(_best_prompt_scores(probes, task), cells[best])} | "
-            f"{_diff_or_missing(wide, cells[best])} | "
-            f"{_diff_or_missing(ours, none)} | {_diff_or_missing(wide, narrow)} |")
+            f"{_diff_or_missing(cells[best], start)} | {_diff_or_missing(none, start)} | "
+            f"{_diff_or_missing(_best_prompt_scores(probes, task), cells[best])} | "
+            f"{_diff_or_missing(wide, cells[best])} | {_diff_or_missing(ours, none)} | {_diff_or_missing(wide, narrow)} |")
     note = ("Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05). "
             "\"it\" is the task's best baseline by mean; the best of five is chosen on these seeds, "
-            "so the gap to it is, if anything, overstated. The best prompt is the prompt probe's best of five "
+            "so the gap to it is, if anything, overstated. Its start is the score of each attempt's initial design "
+            "(`benchmarks/baseline_start.py`), so final - start pairs each attempt with itself; the other "
+            "rows pair by seed index only. The best prompt is the prompt probe's best of five "
             "on seeds 0-19 (chosen on them: its gap, if anything, understated).")
     return "\n".join(lines) + "\n\n" + note + "\n"
 

@@ -75,7 +75,21 @@ def test_table2_limits_measure_against_the_baseline_with_the_largest_mean(tmp_pa
     cols = [c.strip() for c in next(ln for ln in text.splitlines() if ln.startswith("| landing")).split("|")[1:-1]]
     assert cols[1].startswith("diffaqua (")  # the last baseline has the largest mean
     assert cols[2].startswith(("**+1.00", "**+0.99"))  # DiffuseBot one ahead of it
-    assert cols[3].startswith("-4.0") and not cols[3].startswith("**")  # the prior's samples behind it
-    assert cols[4].startswith(("-2.00", "-1.99"))
-    assert cols[5] == "not measured" and cols[7] == "not measured"  # no t_max ablation on this task
-    assert cols[6].startswith(("**+5.00", "**+4.99"))
+    assert cols[3] == cols[4] == "not measured"  # no start file
+    assert cols[5].startswith(("-2.00", "-1.99"))
+    assert cols[6] == "not measured" and cols[8] == "not measured"  # no t_max ablation on this task
+    assert cols[7].startswith(("**+5.00", "**+4.99"))
+
+    # the best baseline's initial designs: 3 below its final ones, 1 above the prior's samples
+    parts = {"recipe": "r", "seed": 0, "n": 20, "code": "c"}
+    cell = tmp_path / "cells" / "table_2" / "diffaqua" / "landing.json"
+    cell.write_text(json.dumps({**json.loads(cell.read_text()), "parts": {**parts, "baseline": "diffaqua"}}))
+    starts = tmp_path / "baseline_start" / "landing.json"
+    starts.parent.mkdir()
+    starts.write_text(json.dumps({"parts": parts, "scores": {"diffaqua": list(base + 1 + 0.01 * rng.normal(size=20))}}))
+    line = next(ln for ln in table_limits.table2_limits(tmp_path, probes).splitlines() if ln.startswith("| landing"))
+    cols = [c.strip() for c in line.split("|")[1:-1]]
+    assert cols[3].startswith(("**+3.00", "**+2.99")) and cols[4].startswith(("-1.00", "-0.99"))
+    starts.write_text(json.dumps({"parts": {**parts, "code": "older"}, "scores": {"diffaqua": [0.0] * 20}}))
+    with pytest.raises(ValueError, match="measured on other content"):
+        table_limits.table2_limits(tmp_path, probes)
