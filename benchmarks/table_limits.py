@@ -44,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from diffusebot_cli.artifacts import atomic_path
+from diffusebot_cli.design.baselines import METHODS as BASELINES
 from diffusebot_cli.design.stats import paired
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.embed_opt import load_state
@@ -113,9 +114,6 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-BASELINES = ("particle", "voxel", "implicit", "cppn", "diffaqua")
-
-
 def _best_prompt_scores(probes: Path, task: str) -> list[float] | None:
     path = probes / f"{task}.json"
     if not path.exists():
@@ -164,7 +162,7 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
             "\"it\" is the task's best baseline by mean; the best of five is chosen on these seeds, "
             "so the gap to it is, if anything, overstated. Its start is the score of each attempt's initial design "
             "(`benchmarks/baseline_start.py`), so final - start pairs each attempt with itself; the other "
-            "rows pair by seed index only. The best prompt is the prompt probe's best of five "
+            "columns pair by seed index only. The best prompt is the prompt probe's best of five "
             "on seeds 0-19 (chosen on them: its gap, if anything, understated).")
     return "\n".join(lines) + "\n\n" + note + "\n"
 
