@@ -77,6 +77,7 @@ profiles:
   standard:
     # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
     # Table 1's cells at this profile (n = 20, 2 cores; docs/RESULTS.md, tenth session): none 0.8 min, EO 6.8 min, EO + CD 10.5 min.
+    # Table 2 at this profile: a baseline cell of 20 attempts 4.1-9.3 min alone, 13-18 min beside other work (twelfth session).
     # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
     # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
     # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
