@@ -152,7 +152,7 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
         none = _cell(folder, "none", task)
         start = _starts(folder, task, best)
         wide = _cell(folder, "twice_t_max", task, "ablation")
-        narrow = _cell(folder, "eo_cd", task, "ablation")
+        narrow = ours  # the ablation's in-diffusion row is Table 1's EO + CD cell, as is DiffuseBot's
         lines.append(
             f"| {task} | {best} ({np.mean(cells[best]):.4f}) | {_diff_or_missing(ours, cells[best])} | "
             f"{_diff_or_missing(cells[best], start)} | {_diff_or_missing(none, start)} | "
