@@ -2,9 +2,12 @@
 the sign-flipped gradient and a random direction of the same norm (issue: "a placebo").
 
 Usage: python benchmarks/codesign_placebo.py --task crawling [--n 20] [--seed 0] [--workers 2]
-           [--profile quick] [--set key=value ...] [-o placebo_crawling.json]
+           [--profile quick] [--set key=value ...] [--table-folder results/standard] [-o placebo_crawling.json]
 Each mode runs ``codesign_for_task`` from the task's shipped embedding on seeds seed..seed+n-1
-(the same x_T per seed in every mode). Reports each mode's mean score and, for every pair of
+(the same x_T per seed in every mode). With ``--table-folder`` the condition is that ``diffusebot
+table`` run's own EO embedding and the true gradient's scores are its EO + CD samples (Table 1's
+row, read from the folder's keyed cache, or computed there when missing or made from other
+content), so the placebo's other modes pair with the table's row itself. Reports each mode's mean score and, for every pair of
 modes, the paired mean difference with a 95% t interval, the paired t-test's and the Wilcoxon
 signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
 change per co-design step. The JSON keeps the per-seed scores.
@@ -23,6 +26,7 @@ from diffusebot_cli.design.codesign import GRADIENTS
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.codesign import codesign_for_task
 
 
@@ -35,6 +39,8 @@ def main() -> None:
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("--modes", default=",".join(GRADIENTS), help="gradient modes to run, of true,flipped,random")
+    parser.add_argument("--table-folder", type=Path,
+                        help="a `diffusebot table` run folder: its EO embedding, and its EO + CD scores as the true mode")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
@@ -42,17 +48,26 @@ def main() -> None:
     torch.set_num_threads(1)
 
     recipe = load_recipe(args.task, args.profile, args.sets)
-    cond = np.load(task_embedding_path(args.task))
+    table = None
+    if args.table_folder:
+        table = TableRun(args.table_folder, profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
+        cond = table.optimised(args.task)
+    else:
+        cond = np.load(task_embedding_path(args.task))
     scores, wall, terms = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for mode in args.modes.split(","):
             start = time.perf_counter()
-            _, outcomes = codesign_for_task(recipe, Path(tmp) / f"{mode}.h5", cond=cond, n=args.n, seed=args.seed,
-                                            workers=args.workers, gradient=mode)
-            scores[mode] = [float(o.score) for o in outcomes]
+            if table is not None and mode == "true":
+                scores[mode] = table.codesign_scores(args.task, overrides=tuple(args.sets))
+                steps = []  # the table's cache keeps the scores, not the steps' terms
+            else:
+                _, outcomes = codesign_for_task(recipe, Path(tmp) / f"{mode}.h5", cond=cond, n=args.n,
+                                                seed=args.seed, workers=args.workers, gradient=mode)
+                scores[mode] = [float(o.score) for o in outcomes]
+                steps = [h for o in outcomes for h in o.history]
             wall[mode] = time.perf_counter() - start
-            steps = [h for o in outcomes for h in o.history]
-            terms[mode] = {name: float(np.nanmean([getattr(h, name) for h in steps]))
+            terms[mode] = {name: float(np.nanmean([getattr(h, name) for h in steps])) if steps else float("nan")
                            for name in ("score_term", "physics_term", "control_change")}
             print(f"{mode}: mean {np.mean(scores[mode]):.5f} ± {np.std(scores[mode], ddof=1):.5f} ({wall[mode]:.0f} s); "
                   f"RMS score term {terms[mode]['score_term']:.3g}, physics term {terms[mode]['physics_term']:.3g}, "
@@ -61,7 +76,8 @@ def main() -> None:
                      for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))
                      if a in scores and b in scores}
             result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
-                      "scores": scores, "wall_s": wall, "terms": terms, "pairs": pairs}
+                      "table_folder": str(args.table_folder or ""), "scores": scores, "wall_s": wall, "terms": terms,
+                      "pairs": pairs}
             if args.output:  # after every mode, so a run stopped part-way keeps what it measured
                 args.output.write_text(json.dumps(result, indent=1))
     for name, r in pairs.items():

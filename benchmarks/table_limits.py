@@ -52,7 +52,7 @@ from diffusebot_cli.runs.embed_opt import load_state
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
 
 
-def _diff(r: dict) -> str:
+def paired_text(r: dict) -> str:
     text = f"{r['mean_diff']:+.4f} [{r['ci95'][0]:+.4f}, {r['ci95'][1]:+.4f}] p = {r['p_wilcoxon']:.2g}"
     return f"**{text}**" if r["mean_diff"] > 0 and r["p_wilcoxon"] < 0.05 else text
 
@@ -63,7 +63,7 @@ def _cell(folder: Path, row: str, task: str, table: str = "table_1") -> list[flo
 
 
 def _diff_or_missing(a: list[float] | None, b: list[float] | None) -> str:
-    return _diff(paired(a, b)) if a is not None and b is not None else "not measured"
+    return paired_text(paired(a, b)) if a is not None and b is not None else "not measured"
 
 
 def _curve(folder: Path, task: str, profile: str) -> str:
@@ -86,13 +86,13 @@ def _probe(probes: Path, task: str) -> tuple[str, str]:
         return "not measured", "not measured"
     vs_null = json.loads(first.read_text())["vs_null"]
     best = _chosen_prompt(vs_null)
-    chosen = f"\"{best}\" {_diff(vs_null[best])} (best of {len(vs_null)})"
+    chosen = f"\"{best}\" {paired_text(vs_null[best])} (best of {len(vs_null)})"
     if not confirm.exists():
         return chosen, "not measured"
     again = json.loads(confirm.read_text())
     if best not in again["scores"]:
         raise ValueError(f"{confirm}: holds no scores of {best!r}, the best prompt of {first}")
-    return chosen, _diff(paired(again["scores"][best], again["scores"]["null"]))
+    return chosen, paired_text(paired(again["scores"][best], again["scores"]["null"]))
 
 
 def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: tuple[str, ...] = TASKS) -> str:
@@ -106,8 +106,8 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
         none, eo, cd = (_cell(folder, row, task) for row in ("none", "eo", "eo_cd"))
         if none is None:
             continue
-        eo_none = _diff(paired(eo, none)) if eo else "not measured"
-        cd_eo = _diff(paired(cd, eo)) if cd and eo else "not measured"
+        eo_none = paired_text(paired(eo, none)) if eo else "not measured"
+        cd_eo = paired_text(paired(cd, eo)) if cd and eo else "not measured"
         chosen, confirmed = _probe(probes, task)
         lines.append(f"| {task} | {eo_none} | {cd_eo} | {_curve(folder, task, profile)} | {chosen} | {confirmed} |")
     note = "Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05)."
