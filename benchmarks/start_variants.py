@@ -103,13 +103,49 @@ class VariantScore:
         self.recipe = recipe_from_dict(config)
 
     def __call__(self, item: tuple[RobotSpec, str]) -> EvalResult:
-        robot, task = variant(item[0], item[1], self.recipe)
-        ep = task.build(robot, self.recipe, arch=self.recipe.sim.arch)
-        with torch.no_grad():
-            traj = ep.run()
+        robot, ep, traj, score = simulate_variant(item[0], item[1], self.recipe)
         if traj.failed:
             return EvalResult(score=0.0, failed=True, message=traj.failure)
-        return EvalResult(score=task.metric(traj, ep), message=json.dumps(anatomy(robot, self.recipe)))
+        return EvalResult(score=score, message=json.dumps(anatomy(robot, self.recipe)))
+
+
+def simulate_variant(design: RobotSpec, name: str, recipe: Recipe):
+    """The variant ``name`` of ``design``, its episode, its forward rollout and its score (nan if it failed)."""
+    robot, task = variant(design, name, recipe)
+    ep = task.build(robot, recipe, arch=recipe.sim.arch)
+    with torch.no_grad():
+        traj = ep.run()
+    return robot, ep, traj, float("nan") if traj.failed else task.metric(traj, ep)
+
+
+def save_picture(path: Path, panels: list[tuple[str, RobotSpec, str]], recipe: Recipe) -> None:
+    """Side views (x right, y up) of each panel's first frame and the frame its metric reads
+    (gripping's lift frame, else the last), with its score."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(panels), figsize=(3.2 * len(panels), 6.2), dpi=110, sharex=True, sharey=True)
+    for col, (label, design, name) in enumerate(panels):
+        _, ep, traj, score = simulate_variant(design, name, recipe)
+        body = ep.sim.particles.body
+        scored = int(ep.info.get("lift_frame", ep.frames))
+        for row, frame in enumerate((0, scored)):
+            ax = axes[row, col]
+            x = traj.states[frame][:, 0:3].numpy()
+            ax.scatter(x[:, 0], x[:, 1], c=np.where(body == 0, "tab:blue", "tab:orange"), s=1, linewidths=0)
+            for box in ep.sim.scene.colliders:
+                c, h = np.asarray(box.center), np.asarray(box.half)
+                ax.add_patch(plt.Rectangle((c[0] - h[0], c[1] - h[1]), 2 * h[0], 2 * h[1], color="0.5"))
+            ax.set_aspect("equal")
+            ax.set_title(f"{label}\nscore {score:.4f}" if row == 0 else f"frame {scored}", fontsize=9)
+    axes[0, 0].set_ylabel("first frame: y")
+    axes[1, 0].set_ylabel("scored frame: y")
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")
+    plt.close(fig)
 
 
 def particle_starts(recipe: Recipe, seed: int, n: int) -> list[RobotSpec]:
@@ -150,15 +186,28 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--n", type=int, default=20)
     parser.add_argument("--workers", type=int, default=0)
-    parser.add_argument("-o", "--output", type=Path, required=True)
+    parser.add_argument("--picture", type=Path, help="also draw one seed's designs (first and last frame) to this PNG")
+    parser.add_argument("--picture-seed", type=int, default=0, help="which of the n seeds --picture draws")
+    parser.add_argument("-o", "--output", type=Path, help="the scores' JSON (a Markdown table beside it); "
+                        "without it only --picture is drawn")
     args = parser.parse_args()
-    run = TableRun(args.output.parent, profile=args.profile, n=args.n, seed=args.seed)
+    if not (args.output or args.picture):
+        parser.error("give -o, --picture or both")
+    run = TableRun(Path("."), profile=args.profile, n=args.n, seed=args.seed)
     recipe = run.recipe(args.task)
     torch.set_num_threads(1)
     out = {"task": args.task, "profile": args.profile, "parts": run.key_parts(args.task, None), "scores": {},
            "anatomy": {}, "wall_s": {}}
-    for family, designs in (("particle", particle_starts(recipe, args.seed, args.n)),
-                            ("prior", prior_samples(recipe, args.seed, args.n))):
+    n = args.n if args.output else args.picture_seed + 1
+    families = {"particle": particle_starts(recipe, args.seed, n), "prior": prior_samples(recipe, args.seed, n)}
+    if args.picture:
+        i = args.picture_seed
+        save_picture(args.picture, [(f"{f}: {v}, seed {args.seed + i}", families[f][i], v) for f, v in
+                                    (("particle", "as is"), ("particle", "solid block"), ("prior", "as is"),
+                                     ("prior", "bounding block"))], recipe)
+    if not args.output:
+        return
+    for family, designs in families.items():
         for name in variants(args.task)[family]:
             start = time.perf_counter()
             results = evaluate_all(functools.partial(VariantScore, recipe_to_dict(recipe)), [(d, name) for d in designs],
@@ -175,6 +224,10 @@ def main() -> None:
             r = paired(out["scores"][f"{family}: {name}"], base)
             out["paired"][f"{family}: {name} - as is"] = r
             print(f"{family}: {name} - as is: {describe(r)}")
+    # two blocks that differ only in their extent: the workspace's and the sample's bounding box
+    r = paired(out["scores"]["particle: solid block"], out["scores"]["prior: bounding block"])
+    out["paired"]["particle: solid block - prior: bounding block"] = r
+    print(f"particle: solid block - prior: bounding block: {describe(r)}")
     args.output.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(args.output) as tmp:
         tmp.write_text(json.dumps(out, indent=1))
@@ -186,14 +239,17 @@ def variants_table(out: dict) -> str:
     """Markdown: each variant's score, its paired difference from its family's design as is, and
     the designs' mean anatomy."""
     lines = [f"| {out['task']}: design | score, mean ± sd (n) | - as is | centre-of-mass offset | width | "
-             "share of its box filled |", "|---|---|---|---|---|---|"]
+             "height | share of its box filled |", "|---|---|---|---|---|---|---|"]
     for label, scores in out["scores"].items():
         r = out["paired"].get(f"{label} - as is")
         shape = [a for a in out["anatomy"][label] if a is not None]
-        mean = {k: np.mean([a[k] for a in shape]) for k in ("com_offset", "width", "fill")}
+        mean = {k: np.mean([a[k] for a in shape]) for k in ("com_offset", "width", "height", "fill")}
         lines.append(f"| {label} | {np.mean(scores):.4f} ± {np.std(scores, ddof=1):.4f} ({len(scores)}) | "
                      f"{paired_text(r) if r else '(as is)'} | {mean['com_offset']:.4f} | "
-                     f"{mean['width']:.4f} | {mean['fill']:.2f} |")
+                     f"{mean['width']:.4f} | {mean['height']:.4f} | {mean['fill']:.2f} |")
+    r = out["paired"].get("particle: solid block - prior: bounding block")
+    if r:
+        lines.append(f"| the workspace's block - the sample's bounding block | | {paired_text(r)} | | | | |")
     return "\n".join(lines) + (
         "\n\nPaired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05). "
         "Anatomy: means over the designs, in the task's length units (balancing's stick is 0.02 wide); "
