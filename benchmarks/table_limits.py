@@ -17,6 +17,12 @@ For each task it puts next to Table 1's paired differences (EO - none, EO + CD -
 Probe files: ``<probes>/<task>.json`` (seeds 0-19) and ``<probes>/<task>_confirm.json`` (seeds 20-39),
 as ``prompt_conditions.py -o`` writes them. A task without them gets "not measured".
 
+Beside EO + CD - EO, two tests of the co-design step: the ablation's "twice t_max" against EO + CD
+(does more budget help?) and the placebo (``benchmarks/codesign_placebo.py --table-folder
+<folder>``, read from ``<folder>/placebo/<task>.json``): the true gradient (the EO + CD cell
+itself) against a random direction of its norm (does the simulator's direction help?). A placebo
+file whose true arm is not the cell's scores is refused.
+
 With ``--table2`` it writes Table 2's limits instead. Per task, the baseline with the largest mean
 and against it:
 
@@ -45,9 +51,10 @@ import numpy as np
 
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.baselines import METHODS as BASELINES
+from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.design.stats import paired
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.runs.embed_opt import load_state
+from diffusebot_cli.runs.embed_opt import checkpoint_mismatch, checkpoint_parts, load_state
 
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
 
@@ -70,7 +77,13 @@ def _curve(folder: Path, task: str, profile: str) -> str:
     path = folder / "embed-opt" / f"{task}-embedding" / "embedding.h5"
     if not path.exists():
         return "no checkpoint"
-    h = load_state(path, load_recipe(task, profile), mode="embedding")[0].history
+    recipe = load_recipe(task, profile)
+    parts = checkpoint_parts(recipe, seed=0, weights_sha256=weights_hash(recipe.prior.weights or None),
+                             prompt_embedding=None)
+    stale = checkpoint_mismatch(path, parts)
+    if stale:
+        return f"checkpoint of other content ({stale})"
+    h = load_state(path, recipe, mode="embedding")[0].history
     return (f"{h['mean_score'][0]:.4f} -> {h['mean_score'][-1]:.4f}; "
             f"{h['topk_mean_score'][0]:.4f} -> {h['topk_mean_score'][-1]:.4f}")
 
@@ -95,12 +108,24 @@ def _probe(probes: Path, task: str) -> tuple[str, str]:
     return chosen, paired_text(paired(again["scores"][best], again["scores"]["null"]))
 
 
+def _placebo(folder: Path, task: str, cd: list[float] | None) -> str:
+    """The placebo's true - random, refused unless its true arm is the EO + CD cell's scores."""
+    path = folder / "placebo" / f"{task}.json"
+    if not path.exists() or cd is None:
+        return "not measured"
+    placebo = json.loads(path.read_text())
+    if placebo.get("sets") or placebo["scores"].get("true") != cd:
+        raise ValueError(f"{path}: its true arm is not the EO + CD cell of {task} (another recipe or older cell)")
+    return paired_text(paired(placebo["scores"]["true"], placebo["scores"]["random"]))
+
+
 def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: tuple[str, ...] = TASKS) -> str:
     """The Markdown table: one line per task with a Table 1 cell in ``folder``."""
     lines = [
-        "| task | EO - none | EO + CD - EO | EO run: fresh-sample mean, first -> last epoch; top-k mean | "
+        "| task | EO - none | EO + CD - EO | twice t_max - EO + CD | placebo: true - random | "
+        "EO run: fresh-sample mean, first -> last epoch; top-k mean | "
         "best prompt - null, seeds 0-19 | that prompt - null, seeds 20-39 |",
-        "|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for task in tasks:
         none, eo, cd = (_cell(folder, row, task) for row in ("none", "eo", "eo_cd"))
@@ -108,8 +133,10 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
             continue
         eo_none = paired_text(paired(eo, none)) if eo else "not measured"
         cd_eo = paired_text(paired(cd, eo)) if cd and eo else "not measured"
+        wide = _diff_or_missing(_cell(folder, "twice_t_max", task, "ablation"), cd)
         chosen, confirmed = _probe(probes, task)
-        lines.append(f"| {task} | {eo_none} | {cd_eo} | {_curve(folder, task, profile)} | {chosen} | {confirmed} |")
+        lines.append(f"| {task} | {eo_none} | {cd_eo} | {wide} | {_placebo(folder, task, cd)} | "
+                     f"{_curve(folder, task, profile)} | {chosen} | {confirmed} |")
     note = "Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05)."
     return "\n".join(lines) + "\n\n" + note + "\n"
 

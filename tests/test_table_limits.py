@@ -41,10 +41,36 @@ def test_the_chosen_prompt_is_tested_on_the_fresh_seeds(tmp_path):
     line = next(ln for ln in table_limits.limits_table(tmp_path, probes).splitlines() if ln.startswith("| crawling"))
     cols = [c.strip() for c in line.split("|")[1:-1]]
     assert cols[1].startswith("**+1.0") and not cols[2].startswith("**")  # EO ahead of none; CD level
-    assert cols[3] == "no checkpoint"
-    assert cols[4].startswith('"lucky" **+1.99') and cols[4].endswith("(best of 2)")
-    assert not cols[5].startswith("**")  # the chosen prompt, on fresh seeds: not ahead
-    assert table_limits.limits_table(tmp_path, tmp_path / "none").count("not measured") == 2
+    assert cols[3] == cols[4] == "not measured"  # no twice-t_max cell, no placebo file
+    assert cols[5] == "no checkpoint"
+    assert cols[6].startswith('"lucky" **+1.99') and cols[6].endswith("(best of 2)")
+    assert not cols[7].startswith("**")  # the chosen prompt, on fresh seeds: not ahead
+    assert table_limits.limits_table(tmp_path, tmp_path / "none").count("not measured") == 4
+
+
+def _limits_line(folder, task):
+    line = next(ln for ln in table_limits.limits_table(folder, folder / "prompts").splitlines()
+                if ln.startswith(f"| {task}"))
+    return [c.strip() for c in line.split("|")[1:-1]]
+
+
+def test_the_co_design_step_is_tested_against_twice_its_budget_and_a_placebo_of_the_same_cell(tmp_path):
+    rng = np.random.default_rng(2)
+    none = rng.normal(size=20)
+    cd = list(none + 1 + 0.01 * rng.normal(size=20))
+    for row, scores in (("none", none), ("eo", none + 1 + 0.01 * rng.normal(size=20)), ("eo_cd", cd)):
+        _write_cell(tmp_path, row, "hurdling", scores)
+    _write_cell(tmp_path, "twice_t_max", "hurdling", np.asarray(cd) - 0.5 + 0.01 * rng.normal(size=20), "ablation")
+    placebo = tmp_path / "placebo" / "hurdling.json"
+    placebo.parent.mkdir()
+    random = list(np.asarray(cd) - 0.3 + 0.01 * rng.normal(size=20))
+    placebo.write_text(json.dumps({"sets": [], "scores": {"true": cd, "random": random}}))
+    cols = _limits_line(tmp_path, "hurdling")
+    assert float(cols[3].split()[0]) == pytest.approx(-0.5, abs=0.01)  # twice the budget: behind
+    assert cols[4].startswith("**") and float(cols[4].strip("*").split()[0]) == pytest.approx(0.3, abs=0.01)
+    placebo.write_text(json.dumps({"sets": [], "scores": {"true": random, "random": random}}))
+    with pytest.raises(ValueError, match="not the EO \\+ CD cell"):
+        _limits_line(tmp_path, "hurdling")
 
 
 def test_a_confirmation_without_the_chosen_prompt_is_refused(tmp_path):
