@@ -4,13 +4,15 @@ the sign-flipped gradient and a random direction of the same norm (issue: "a pla
 Usage: python benchmarks/codesign_placebo.py --task crawling [--n 20] [--seed 0] [--workers 2]
            [--profile quick] [--set key=value ...] [--table-folder results/standard] [-o placebo_crawling.json]
 Each mode runs ``codesign_for_task`` from the task's shipped embedding on seeds seed..seed+n-1
-(the same x_T per seed in every mode). With ``--table-folder`` the condition is that ``diffusebot
-table`` run's own EO embedding and the true gradient's scores are its EO + CD samples (Table 1's
-row, read from the folder's keyed cache, or computed there when missing or made from other
-content), so the placebo's other modes pair with the table's row itself. Reports each mode's mean score and, for every pair of
+(the same x_T per seed in every mode). Reports each mode's mean score and, for every pair of
 modes, the paired mean difference with a 95% t interval, the paired t-test's and the Wilcoxon
 signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
 change per co-design step. The JSON keeps the per-seed scores.
+
+With ``--table-folder`` the condition is that ``diffusebot table`` run's own EO embedding and the
+true mode's scores are its EO + CD samples (Table 1's row, read from the folder's keyed cache, or
+computed there when missing or made from other content), so the other modes pair with the table's
+row itself (the true mode's step terms are then not recorded).
 """
 
 import argparse
