@@ -8,15 +8,18 @@ samples score 0.20 (0.007) and the paper's particle baseline scores 0.040 (-0.01
 - the particle starts as they are (attempt i's step 0), with every site's stiffness set to the
   recipe's (``uniform stiffness``), and with every workspace site filled (``solid block``);
 - the prior's null-condition samples (Table 1's none row) as they are, with their bounding box
-  filled solid (``bounding block``: their outline kept, their shape lost), and placed over the
-  stick by their centre of mass instead of their bounding box's centre (``centred by mass``);
+  filled solid (``bounding block``: their outline and size kept, their shape lost) and, on
+  balancing, placed over the stick by their centre of mass instead of their bounding box's centre
+  (``centred by mass``);
 
-and records per design its horizontal centre-of-mass offset from the stick's axis, its size and
-its share of its bounding box. A variant that moves the score from one family's level to the
-other's names the property that decides it.
+and records per design its horizontal centre-of-mass offset from its bounding box's centre, its
+size and its share of its bounding box. A variant that moves the score from one family's level to
+the other's names the property that decides it. A block's actuators are laid out as the
+robotizer lays out a sample's.
 
     python benchmarks/start_variants.py --task balancing --profile standard --workers 2 \
         -o results/standard/baseline_start/balancing_variants.json
+    python benchmarks/start_variants.py --task gripping --picture docs/img/gripping_starts.png
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from table_limits import paired_text
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.baselines.representations import materialize
 from diffusebot_cli.design.baselines.run import _init_seed, build_representation, design_robot, workspace_lattice
-from diffusebot_cli.design.objective import EvalResult, robot_spec
+from diffusebot_cli.design.objective import EvalResult, robot_spec, worst_score
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.lattice import particle_lattice
 from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
@@ -105,7 +108,7 @@ class VariantScore:
     def __call__(self, item: tuple[RobotSpec, str]) -> EvalResult:
         robot, ep, traj, score = simulate_variant(item[0], item[1], self.recipe)
         if traj.failed:
-            return EvalResult(score=0.0, failed=True, message=traj.failure)
+            return EvalResult(score=worst_score(self.recipe.task), failed=True, message=traj.failure)
         return EvalResult(score=score, message=json.dumps(anatomy(robot, self.recipe)))
 
 
