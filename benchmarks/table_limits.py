@@ -23,6 +23,15 @@ Beside EO + CD - EO, two tests of the co-design step: the ablation's "twice t_ma
 itself) against a random direction of its norm (does the simulator's direction help?). A placebo
 file whose true arm is not the cell's scores is refused.
 
+With ``--window PLACEBO.json ...`` it writes the co-design step at other settings than the recipe's
+(a placebo run with ``--set`` and ``--table-folder``): per file, its true arm (co-design at those
+settings from the table's EO embedding, read from the folder's keyed co-design cache, so a file
+from other content is refused) against the EO cell, against the EO + CD cell (the recipe's
+settings), and against its own random arm.
+
+    python benchmarks/table_limits.py --window results/standard/placebo/hurdling_t200_fill.json \
+        -o results/standard/limits_window.md
+
 With ``--table2`` it writes Table 2's limits instead. Per task, the baseline with the largest mean
 and against it:
 
@@ -141,6 +150,40 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
+def _window_true(folder: Path, placebo: dict) -> list[float]:
+    """The placebo's true arm, checked against the folder's co-design cache at its settings."""
+    from diffusebot_cli.design.cache_key import key_mismatch
+    from diffusebot_cli.runs.cells import TableRun
+
+    task, sets = placebo["task"], tuple(placebo["sets"])
+    table = TableRun(folder, profile=placebo["profile"], n=placebo["n"], seed=placebo["seed"])
+    variant = "".join(f"_{o.replace('codesign.', '').replace('=', '')}" for o in sets)
+    cache = folder / "codesign" / f"{task}{variant}.json"
+    saved = json.loads(cache.read_text()) if cache.exists() else {}
+    stale = key_mismatch(saved, table.codesign_parts(task, overrides=sets)) if saved else "no co-design cache"
+    if stale or saved["scores"] != placebo["scores"]["true"]:
+        raise ValueError(f"{task} at {', '.join(sets)}: the true arm is not the current co-design cache ({stale or 'scores'})")
+    return saved["scores"]
+
+
+def window_table(folder: Path, placebos: list[Path]) -> str:
+    """The Markdown table of co-design at other settings (one line per placebo file) against Table 1's cells."""
+    lines = [
+        "| task | settings | EO + CD at them - EO | - EO + CD at the recipe's | - a random direction of the same norm |",
+        "|---|---|---|---|---|",
+    ]
+    for path in placebos:
+        placebo = json.loads(path.read_text())
+        task = placebo["task"]
+        true = _window_true(folder, placebo)
+        random = placebo["scores"].get("random")
+        lines.append(f"| {task} | {', '.join(s.replace('codesign.', '') for s in placebo['sets'])} | "
+                     f"{_diff_or_missing(true, _cell(folder, 'eo', task))} | "
+                     f"{_diff_or_missing(true, _cell(folder, 'eo_cd', task))} | {_diff_or_missing(true, random)} |")
+    note = "Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05)."
+    return "\n".join(lines) + "\n\n" + note + "\n"
+
+
 def _best_prompt_scores(probes: Path, task: str) -> list[float] | None:
     path = probes / f"{task}.json"
     if not path.exists():
@@ -200,9 +243,15 @@ def main() -> None:
     parser.add_argument("--probes", type=Path, default=Path("results/standard/prompts"))
     parser.add_argument("--profile", default="standard")
     parser.add_argument("--table2", action="store_true", help="Table 2's limits instead of Table 1's")
+    parser.add_argument("--window", type=Path, nargs="+", help="placebo files run with --set: co-design at other settings")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
-    text = table2_limits(args.folder, args.probes) if args.table2 else limits_table(args.folder, args.probes, args.profile)
+    if args.window:
+        text = window_table(args.folder, args.window)
+    elif args.table2:
+        text = table2_limits(args.folder, args.probes)
+    else:
+        text = limits_table(args.folder, args.probes, args.profile)
     print(text)
     if args.output:
         with atomic_path(args.output) as tmp:

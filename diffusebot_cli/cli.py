@@ -71,6 +71,16 @@ def load_task_recipe(task: str, recipe: Path | None, profile: str, sets: list[st
     return loaded
 
 
+def _note_bf16(precision: str) -> None:
+    """Say when a command's sampling would run at an emulated bf16 (``info.bf16_note``): on a
+    terminal only, like a progress bar, so a bad input's error stays a redirected run's one line."""
+    from diffusebot_cli.info import bf16_note
+
+    note = bf16_note(precision)
+    if note:
+        console.step(note)
+
+
 @app.command("info")
 def info_command() -> None:
     """Versions of the key packages, Taichi archs, the torch device, and the shipped weights."""
@@ -205,7 +215,8 @@ def generate_command(
     ply: Annotated[Path | None, typer.Option("--ply", help="also write one PLY per sample into this folder")] = None,
     png: Annotated[Path | None, typer.Option("--png", help="also save a PNG sheet of the samples")] = None,
     precision: Annotated[
-        str, typer.Option("--precision", help="bf16 (network under bfloat16 autocast, 2.4x faster here) or fp32")
+        str, typer.Option("--precision", help="bf16 (network under bfloat16 autocast: 2.4x faster on a CPU with AMX, "
+                     "several times slower where bfloat16 is emulated; `diffusebot info` says which) or fp32")
     ] = "bf16",
     device: Annotated[
         str, typer.Option("--device", help="cpu, cuda, cuda:N or auto (CUDA when there is a GPU); the same seed gives the "
@@ -225,6 +236,8 @@ def generate_command(
     seed = ctx.obj.seed if seed is None else seed
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
+    if device == "cpu":
+        _note_bf16(precision)
     with console.progress("sampling", total=steps) as bar:
         result = generate_samples(
             prompt,
@@ -323,6 +336,7 @@ def embed_opt_command(
     from diffusebot_cli.runs.evaluate import fan_out
 
     loaded = load_task_recipe(task, recipe, profile, sets)
+    _note_bf16(loaded.prior.precision)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
     check_output(out, "-o", kind="embedding")
     state = embed_opt_for_task(
@@ -377,6 +391,7 @@ def codesign_command(
     check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[condition_file])
     check_output(evolution_png, "--evolution-png", suffixes=(".png",), inputs=[condition_file])
     loaded = load_task_recipe(task, recipe, profile, overrides)
+    _note_bf16(loaded.prior.precision)
     cond, extra, parents = codesign_conditions(loaded, embedding, feedback, feedback_scale)
     with all_or_none() as stage:  # the design, its strip and its video together, or none of them
         design = stage(output)

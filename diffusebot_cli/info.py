@@ -39,6 +39,30 @@ def taichi_archs() -> str:
     return ", ".join(archs)
 
 
+def cpu_bf16(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """How this CPU runs bfloat16 matrix products: ``"native (AMX)"``, ``"native (AVX512-BF16)"``,
+    ``"emulated"`` (no bfloat16 instructions: torch widens to float32, several times slower than
+    plain float32) or ``"unknown"`` (no ``/proc/cpuinfo``: not Linux)."""
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return "unknown"
+    flags = next((line.split(":", 1)[1].split() for line in text.splitlines() if line.startswith("flags")), [])
+    if "amx_bf16" in flags:
+        return "native (AMX)"
+    if "avx512_bf16" in flags:
+        return "native (AVX512-BF16)"
+    return "emulated" if flags else "unknown"
+
+
+def bf16_note(precision: str, cpuinfo: Path = Path("/proc/cpuinfo")) -> str | None:
+    """One line advising fp32 when sampling would run at bf16 on a CPU that emulates it; else None."""
+    if precision != "bf16" or cpu_bf16(cpuinfo) != "emulated":
+        return None
+    return ("note: this CPU has no bfloat16 instructions, so sampling at prior.precision=bf16 runs several times "
+            "slower than fp32 here (docs/BENCHMARKS.md); --set prior.precision=fp32 is faster and draws other samples")
+
+
 def _prior_report() -> str:
     try:
         prior = importlib.import_module("diffusebot_cli.prior")
@@ -59,6 +83,7 @@ def system_info() -> dict[str, str]:
         out[dist] = _version_of(dist)
     out["taichi archs"] = taichi_archs()
     out["torch device"] = "cuda" if torch.cuda.is_available() else f"cpu ({torch.get_num_threads()} threads)"
+    out["cpu bfloat16"] = cpu_bf16()
     out["shipped prior"] = _prior_report()
     return out
 

@@ -119,3 +119,31 @@ def test_table2_limits_measure_against_the_baseline_with_the_largest_mean(tmp_pa
     starts.write_text(json.dumps({"parts": {**parts, "code": "older"}, "scores": {"diffaqua": [0.0] * 20}}))
     with pytest.raises(ValueError, match="measured on other content"):
         table_limits.table2_limits(tmp_path, probes)
+
+
+def test_co_design_at_other_settings_pairs_its_own_cache_with_the_table_cells(tmp_path):
+    from diffusebot_cli.design.cache_key import key_record
+    from diffusebot_cli.runs.cells import TableRun
+
+    rng = np.random.default_rng(3)
+    eo = rng.normal(size=20)
+    _write_cell(tmp_path, "eo", "hurdling", eo)
+    _write_cell(tmp_path, "eo_cd", "hurdling", eo + 0.1 + 0.01 * rng.normal(size=20))
+    sets = ["codesign.t_max=200", "codesign.delta_t=50"]
+    true = list(eo + 1 + 0.01 * rng.normal(size=20))
+    parts = TableRun(tmp_path, profile="standard").codesign_parts("hurdling", overrides=tuple(sets))
+    cache = tmp_path / "codesign" / "hurdling_t_max200_delta_t50.json"
+    cache.parent.mkdir()
+    cache.write_text(json.dumps({**key_record(**parts), "scores": true}))
+    placebo = tmp_path / "placebo.json"
+    record = {"task": "hurdling", "profile": "standard", "n": 20, "seed": 0, "sets": sets,
+              "scores": {"true": true, "random": list(eo + 0.5 + 0.01 * rng.normal(size=20))}}
+    placebo.write_text(json.dumps(record))
+    line = next(ln for ln in table_limits.window_table(tmp_path, [placebo]).splitlines() if ln.startswith("| hurdling"))
+    cols = [c.strip() for c in line.split("|")[1:-1]]
+    assert cols[1] == "t_max=200, delta_t=50"
+    for col, gap in zip(cols[2:], (1.0, 0.9, 0.5)):  # against EO, EO + CD at the recipe's settings, random
+        assert col.startswith("**") and float(col.strip("*").split()[0]) == pytest.approx(gap, abs=0.02)
+    placebo.write_text(json.dumps({**record, "seed": 1}))  # its true arm is not this cache's content
+    with pytest.raises(ValueError, match="not the current co-design cache"):
+        table_limits.window_table(tmp_path, [placebo])
