@@ -150,36 +150,43 @@ def limits_table(folder: Path, probes: Path, profile: str = "standard", tasks: t
     return "\n".join(lines) + "\n\n" + note + "\n"
 
 
-def _window_true(folder: Path, placebo: dict) -> list[float]:
-    """The placebo's true arm, checked against the folder's co-design cache at its settings."""
+def _keyed(path: Path, parts: dict, refusal: str) -> list[float]:
+    """The scores of a cached file, refused (``refusal`` and why) unless its content key is ``parts``'."""
     from diffusebot_cli.design.cache_key import key_mismatch
-    from diffusebot_cli.runs.cells import TableRun
 
-    task, sets = placebo["task"], tuple(placebo["sets"])
-    table = TableRun(folder, profile=placebo["profile"], n=placebo["n"], seed=placebo["seed"])
-    variant = "".join(f"_{o.replace('codesign.', '').replace('=', '')}" for o in sets)
-    cache = folder / "codesign" / f"{task}{variant}.json"
-    saved = json.loads(cache.read_text()) if cache.exists() else {}
-    stale = key_mismatch(saved, table.codesign_parts(task, overrides=sets)) if saved else "no co-design cache"
-    if stale or saved["scores"] != placebo["scores"]["true"]:
-        raise ValueError(f"{task} at {', '.join(sets)}: the true arm is not the current co-design cache ({stale or 'scores'})")
+    saved = json.loads(path.read_text()) if path.exists() else {}
+    stale = key_mismatch(saved, parts) if saved else f"no file {path}"
+    if stale:
+        raise ValueError(f"{refusal} ({stale})")
     return saved["scores"]
 
 
 def window_table(folder: Path, placebos: list[Path]) -> str:
-    """The Markdown table of co-design at other settings (one line per placebo file) against Table 1's cells."""
+    """The Markdown table of co-design at other settings (one line per placebo file) against Table 1's
+    EO and EO + CD cells; the placebo's true arm must be the folder's co-design cache at its settings,
+    and every cell is read under its content key."""
+    from diffusebot_cli.runs.cells import TableRun
+
     lines = [
         "| task | settings | EO + CD at them - EO | - EO + CD at the recipe's | - a random direction of the same norm |",
         "|---|---|---|---|---|",
     ]
     for path in placebos:
         placebo = json.loads(path.read_text())
-        task = placebo["task"]
-        true = _window_true(folder, placebo)
-        random = placebo["scores"].get("random")
-        lines.append(f"| {task} | {', '.join(s.replace('codesign.', '') for s in placebo['sets'])} | "
-                     f"{_diff_or_missing(true, _cell(folder, 'eo', task))} | "
-                     f"{_diff_or_missing(true, _cell(folder, 'eo_cd', task))} | {_diff_or_missing(true, random)} |")
+        task, sets = placebo["task"], tuple(placebo["sets"])
+        table = TableRun(folder, profile=placebo["profile"], n=placebo["n"], seed=placebo["seed"])
+        variant = "".join(f"_{o.replace('codesign.', '').replace('=', '')}" for o in sets)  # TableRun.codesign_scores' file
+        true = _keyed(folder / "codesign" / f"{task}{variant}.json", table.codesign_parts(task, overrides=sets),
+                      f"{task} at {', '.join(sets)}: the true arm is not the current co-design cache")
+        if true != placebo["scores"]["true"]:
+            raise ValueError(f"{task} at {', '.join(sets)}: the true arm is not the current co-design cache (scores)")
+        cells = folder / "cells" / "table_1"
+        eo = _keyed(cells / "eo" / f"{task}.json", table.optimised_parts(task), f"{task}: the EO cell is not the current cache")
+        eo_cd = _keyed(cells / "eo_cd" / f"{task}.json", table.codesign_parts(task),
+                       f"{task}: the EO + CD cell is not the current cache")
+        lines.append(f"| {task} | {', '.join(s.replace('codesign.', '') for s in sets)} | "
+                     f"{_diff_or_missing(true, eo)} | {_diff_or_missing(true, eo_cd)} | "
+                     f"{_diff_or_missing(true, placebo['scores'].get('random'))} |")
     note = "Paired over the same seeds (mean [95% t interval], Wilcoxon p; **bold**: ahead at p < 0.05)."
     return "\n".join(lines) + "\n\n" + note + "\n"
 

@@ -71,12 +71,12 @@ def load_task_recipe(task: str, recipe: Path | None, profile: str, sets: list[st
     return loaded
 
 
-def _note_bf16(precision: str) -> None:
+def _note_bf16(precision: str, option: str = "--set prior.precision=fp32") -> None:
     """Say when a command's sampling would run at an emulated bf16 (``info.bf16_note``): on a
     terminal only, like a progress bar, so a bad input's error stays a redirected run's one line."""
     from diffusebot_cli.info import bf16_note
 
-    note = bf16_note(precision)
+    note = bf16_note(precision, option=option)
     if note:
         console.step(note)
 
@@ -237,7 +237,7 @@ def generate_command(
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
     if device == "cpu":
-        _note_bf16(precision)
+        _note_bf16(precision, option="--precision fp32")
     with console.progress("sampling", total=steps) as bar:
         result = generate_samples(
             prompt,

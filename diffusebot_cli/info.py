@@ -55,12 +55,15 @@ def cpu_bf16(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
     return "emulated" if flags else "unknown"
 
 
-def bf16_note(precision: str, cpuinfo: Path = Path("/proc/cpuinfo")) -> str | None:
-    """One line advising fp32 when sampling would run at bf16 on a CPU that emulates it; else None."""
+def bf16_note(
+    precision: str, cpuinfo: Path = Path("/proc/cpuinfo"), option: str = "--set prior.precision=fp32"
+) -> str | None:
+    """One line advising fp32 (by the command's ``option``) when sampling would run at bf16 on a CPU
+    that emulates it; else None."""
     if precision != "bf16" or cpu_bf16(cpuinfo) != "emulated":
         return None
     return ("note: this CPU has no bfloat16 instructions, so sampling at prior.precision=bf16 runs several times "
-            "slower than fp32 here (docs/BENCHMARKS.md); --set prior.precision=fp32 is faster and draws other samples")
+            f"slower than fp32 here (docs/BENCHMARKS.md); {option} is faster and draws other samples")
 
 
 def _prior_report() -> str:

@@ -127,11 +127,15 @@ def test_co_design_at_other_settings_pairs_its_own_cache_with_the_table_cells(tm
 
     rng = np.random.default_rng(3)
     eo = rng.normal(size=20)
-    _write_cell(tmp_path, "eo", "hurdling", eo)
-    _write_cell(tmp_path, "eo_cd", "hurdling", eo + 0.1 + 0.01 * rng.normal(size=20))
+    table = TableRun(tmp_path, profile="standard")
+    for row, scores, keyed in (("eo", eo, table.optimised_parts("hurdling")),
+                               ("eo_cd", eo + 0.1 + 0.01 * rng.normal(size=20), table.codesign_parts("hurdling"))):
+        path = tmp_path / "cells" / "table_1" / row / "hurdling.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({**key_record(**keyed), "scores": list(scores)}))
     sets = ["codesign.t_max=200", "codesign.delta_t=50"]
     true = list(eo + 1 + 0.01 * rng.normal(size=20))
-    parts = TableRun(tmp_path, profile="standard").codesign_parts("hurdling", overrides=tuple(sets))
+    parts = table.codesign_parts("hurdling", overrides=tuple(sets))
     cache = tmp_path / "codesign" / "hurdling_t_max200_delta_t50.json"
     cache.parent.mkdir()
     cache.write_text(json.dumps({**key_record(**parts), "scores": true}))
