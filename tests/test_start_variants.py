@@ -64,14 +64,18 @@ def test_the_variants_that_keep_the_design_keep_it():
     assert len(box.positions) > len(robot.positions)
 
 
-def test_the_prior_family_is_table_1s_none_row():
-    """Sample 0 as is scores what Table 1's none row scores for seed 0 (the same x_T, sampler, robot)."""
+def test_the_prior_family_is_table_1s_none_row(monkeypatch):
+    """Sample 0 as is scores what Table 1's none row scores for seed 0 (the same x_T, sampler, robot).
+    Both at fp32: the identity holds at any precision, and bf16 is emulated (5x slower) on CPUs
+    without its instructions."""
     import tempfile
     from pathlib import Path
 
     from diffusebot_cli.runs.cells import TableRun
 
-    recipe = load_recipe("balancing", "quick")
+    fp32 = ["prior.precision=fp32"]
+    monkeypatch.setattr(TableRun, "recipe", lambda self, task, overrides=(): load_recipe(task, self.profile, [*overrides, *fp32]))
+    recipe = load_recipe("balancing", "quick", fp32)
     design = start_variants.prior_samples(recipe, 0, 1)[0]
     score = start_variants.VariantScore(start_variants.recipe_to_dict(recipe))((design, "as is")).score
     with tempfile.TemporaryDirectory() as tmp:
