@@ -215,15 +215,18 @@ def generate_command(
     ply: Annotated[Path | None, typer.Option("--ply", help="also write one PLY per sample into this folder")] = None,
     png: Annotated[Path | None, typer.Option("--png", help="also save a PNG sheet of the samples")] = None,
     precision: Annotated[
-        str, typer.Option("--precision", help="bf16 (network under bfloat16 autocast: 2.4x faster on a CPU with AMX, "
-                     "several times slower where bfloat16 is emulated; `diffusebot info` says which) or fp32")
-    ] = "bf16",
+        str, typer.Option("--precision", help="auto (bf16 where the device has bfloat16 instructions, else fp32; "
+                     "`diffusebot info` says which), bf16 (network under bfloat16 autocast: 2.4x faster on a CPU "
+                     "with AMX, several times slower where bfloat16 is emulated) or fp32 (the reference)")
+    ] = "auto",
     device: Annotated[
         str, typer.Option("--device", help="cpu, cuda, cuda:N or auto (CUDA when there is a GPU); the same seed gives the "
                           "same samples up to float rounding on any device")
     ] = "cpu",
 ) -> None:
     """Sample surface point clouds from the diffusion prior."""
+    from diffusebot_cli.info import PRECISIONS, resolve_precision
+    from diffusebot_cli.prior.device import resolve_device
     from diffusebot_cli.prior.generate import generate_samples
     from diffusebot_cli.runs.generate import write_generated
 
@@ -236,7 +239,11 @@ def generate_command(
     seed = ctx.obj.seed if seed is None else seed
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
-    if device == "cpu":
+    if precision not in PRECISIONS:
+        raise DiffusebotError(f"--precision must be {', '.join(PRECISIONS[:-1])} or {PRECISIONS[-1]}, got '{precision}'")
+    where = resolve_device(device, flag="--device")
+    precision = resolve_precision(precision, where.type)
+    if where.type == "cpu":
         _note_bf16(precision, option="--precision fp32")
     with console.progress("sampling", total=steps) as bar:
         result = generate_samples(
@@ -258,7 +265,8 @@ def generate_command(
         )
     path = write_generated(result, output, seed=seed, ply_dir=ply, png=png)
     console.status(
-        f"wrote {path}: {result.points.shape[0]} samples x {result.points.shape[1]} points with {result.attrs['model']}"
+        f"wrote {path}: {result.points.shape[0]} samples x {result.points.shape[1]} points with {result.attrs['model']} "
+        f"at {precision}"
     )
 
 

@@ -66,6 +66,23 @@ def bf16_note(
             f"slower than fp32 here (docs/BENCHMARKS.md); {option} is faster and draws other samples")
 
 
+PRECISIONS = ("auto", "bf16", "fp32")
+
+
+def resolve_precision(precision: str, device: str = "cpu", cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
+    """The sampling precision ``precision`` asks for on a torch ``device`` (``"cpu"``, ``"cuda"``,
+    ``"cuda:N"``): ``"auto"`` is bf16 where the device multiplies in bfloat16 natively (AMX or
+    AVX512-BF16, or a CUDA GPU that supports it) and fp32 elsewhere, where bf16 is emulated and
+    several times slower; ``"bf16"`` and ``"fp32"`` are themselves."""
+    if precision != "auto":
+        return precision
+    if str(device).startswith("cuda"):
+        import torch
+
+        return "bf16" if torch.cuda.is_available() and torch.cuda.is_bf16_supported() else "fp32"
+    return "bf16" if cpu_bf16(cpuinfo).startswith("native") else "fp32"
+
+
 def _prior_report() -> str:
     try:
         prior = importlib.import_module("diffusebot_cli.prior")

@@ -1,6 +1,6 @@
 """info: how this CPU runs bfloat16, read from its flags, and the note that advises fp32."""
 
-from diffusebot_cli.info import bf16_note, cpu_bf16
+from diffusebot_cli.info import bf16_note, cpu_bf16, resolve_precision
 
 
 def _cpuinfo(tmp_path, flags, name="cpuinfo"):
@@ -24,3 +24,12 @@ def test_the_note_advises_fp32_only_for_bf16_on_an_emulating_cpu(tmp_path):
     assert bf16_note("fp32", emulated) is None
     assert bf16_note("bf16", native) is None
     assert bf16_note("bf16", tmp_path / "missing") is None
+
+
+def test_auto_precision_is_bf16_only_where_the_cpu_has_its_instructions(tmp_path):
+    emulated, native = _cpuinfo(tmp_path, "avx2", "emulated"), _cpuinfo(tmp_path, "avx2 amx_bf16", "native")
+    assert resolve_precision("auto", "cpu", native) == "bf16"
+    assert resolve_precision("auto", "cpu", emulated) == "fp32"
+    assert resolve_precision("auto", "cpu", tmp_path / "missing") == "fp32"
+    for asked in ("bf16", "fp32"):
+        assert resolve_precision(asked, "cpu", emulated) == asked == resolve_precision(asked, "cpu", native)

@@ -6,6 +6,7 @@ import pytest
 
 from diffusebot_cli.artifacts import read_artifact, read_ply, write_artifact
 from diffusebot_cli.errors import DiffusebotError
+from diffusebot_cli.info import resolve_precision
 from diffusebot_cli.prior.generate import generate_samples
 
 from ..conftest import assert_one_line_error
@@ -20,6 +21,8 @@ def test_generate_writes_samples_ply_and_png(run_cli, tmp_path):
     assert art.data["points"].shape == (2, 64, 3) and art.data["embedding"].shape == (384,)
     assert art.attrs["prompt"] == "a four-legged animal" and "diffusebot-prior" in art.attrs["model"]
     assert art.seed == 7
+    # the default precision is auto, recorded as what it resolved to on this CPU
+    assert art.attrs["precision"] == resolve_precision("auto", "cpu") and f"at {art.attrs['precision']}" in proc.stderr
     assert read_ply(tmp_path / "ply" / "sample_001.ply")["points"].shape == (64, 3)
     assert (tmp_path / "s.png").read_bytes()[:4] == b"\x89PNG"
     # the same seed gives the same samples; feedback composes a second condition and changes them
