@@ -220,8 +220,8 @@ def generate_command(
                      "with AMX, several times slower where bfloat16 is emulated) or fp32 (the reference)")
     ] = "auto",
     device: Annotated[
-        str, typer.Option("--device", help="cpu, cuda, cuda:N or auto (CUDA when there is a GPU); the same seed gives the "
-                          "same samples up to float rounding on any device")
+        str, typer.Option("--device", help="cpu, cuda, cuda:N or auto (CUDA when there is a GPU); the same seed and precision "
+                          "give the same samples up to float rounding on any device")
     ] = "cpu",
 ) -> None:
     """Sample surface point clouds from the diffusion prior."""
