@@ -486,22 +486,34 @@ def table_command(
     workers: WorkersOpt = 0,
     ray_address: RayAddressOpt = None,
     ray: RayOpt = False,
+    check: Annotated[bool, typer.Option(
+        "--check", help="only say which cells the folder holds for these settings and which a run would compute "
+        "(stale: cached from other content, and what differs); computes and writes nothing")] = False,
 ) -> None:
     """Measure the paper's Tables 1, 2 and 5 and the co-design ablations; write them as Markdown, CSV and PNG."""
     from diffusebot_cli.recipes import recipe_path
     from diffusebot_cli.runs.cells import TableRun
     from diffusebot_cli.runs.evaluate import fan_out
-    from diffusebot_cli.runs.paper_tables import run_tables
+    from diffusebot_cli.runs.paper_tables import check_tables, run_tables
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     for task in task_list:
         recipe_path(task)  # an unknown task stops here, before hours of work
     check_output(output, "-o", folder=True)
+    table_list = tuple(t.strip() for t in tables.split(",") if t.strip())
+    row_list = tuple(r.strip() for r in rows.split(",") if r.strip())
+    if check:
+        checks = check_tables(TableRun(output, profile=profile, n=n, seed=ctx.obj.seed), table_list, task_list, row_list)
+        for c in checks:
+            if c.status not in ("cached", "shared"):
+                typer.echo(f"{c.status:>7}  {c.table} / {c.row} / {c.task}" + (f": {c.detail}" if c.detail else ""))
+        reused = sum(c.status in ("cached", "shared") for c in checks)
+        typer.echo(f"{reused} of {len(checks)} cells would be read from {output}, {len(checks) - reused} computed")
+        return
     run = TableRun(
         output, profile=profile, n=n, seed=ctx.obj.seed, workers=workers, ray_address=fan_out(ray_address, ray, workers)
     )
-    written = run_tables(run, tuple(t.strip() for t in tables.split(",") if t.strip()), task_list,
-                         tuple(r.strip() for r in rows.split(",") if r.strip()))
+    written = run_tables(run, table_list, task_list, row_list)
     for name, paths in written.items():
         typer.echo(paths["md"].read_text())  # verbatim Markdown: never wrapped or parsed as markup
         console.status(f"{'Table ' + name if name.isdigit() else name}: {paths['md']}, {paths['csv']}, {paths['png']}")

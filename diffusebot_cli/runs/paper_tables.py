@@ -13,7 +13,7 @@ from pathlib import Path
 from diffusebot_cli.design.baselines import METHODS as BASELINES
 from diffusebot_cli.recipes import TASKS
 from diffusebot_cli.runs.cells import TableRun
-from diffusebot_cli.runs.table import Row, TableSpec
+from diffusebot_cli.runs.table import CellCheck, Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)
 MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
@@ -105,15 +105,14 @@ def select_rows(spec: TableSpec, rows: tuple[str, ...]) -> TableSpec:
     return TableSpec(spec.name, spec.caption, kept, spec.tasks, orderings, spec.best_of)
 
 
-def run_tables(
+def table_specs(
     run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...] = (), rows: tuple[str, ...] = ()
-) -> dict[str, dict[str, Path]]:
-    """Compute and write the requested tables (``1``, ``2``, ``5``, ``ablation``) into the run folder,
-    each restricted to ``rows`` (method labels) when given. ``tasks``: Tables 1 and 2 and the
-    ablation on these; none given, Tables 1 and 2 on all six and the ablation on crawling, the
-    paper's. Table 5 is crawling's (its manual text is)."""
+) -> dict[str, TableSpec]:
+    """The requested tables (``1``, ``2``, ``5``, ``ablation``), each restricted to ``rows`` (method
+    labels) when given, all checked before any work. ``tasks``: Tables 1 and 2 and the ablation on
+    these; none given, Tables 1 and 2 on all six and the ablation on crawling, the paper's. Table 5
+    is crawling's (its manual text is)."""
     from diffusebot_cli.errors import DiffusebotError
-    from diffusebot_cli.runs.table import write_table
 
     builders = {"1": lambda: table1(run, tasks or TASKS), "2": lambda: table2(run, tasks or TASKS),
                 "5": lambda: table5(run), "ablation": lambda: ablation(run, tasks or ("crawling",))}
@@ -122,5 +121,22 @@ def run_tables(
         raise DiffusebotError(f"`tables`: unknown table '{unknown[0]}' (expected 1, 2, 5 or ablation)")
     if run.n < 1:
         raise DiffusebotError(f"`n` must be at least 1, got {run.n}")
-    specs = {name: select_rows(builders[name](), rows) for name in tables}  # all checked before any work
-    return {name: write_table(spec, run.folder) for name, spec in specs.items()}
+    return {name: select_rows(builders[name](), rows) for name in tables}
+
+
+def run_tables(
+    run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...] = (), rows: tuple[str, ...] = ()
+) -> dict[str, dict[str, Path]]:
+    """Compute and write the :func:`table_specs` into the run folder."""
+    from diffusebot_cli.runs.table import write_table
+
+    return {name: write_table(spec, run.folder) for name, spec in table_specs(run, tables, tasks, rows).items()}
+
+
+def check_tables(
+    run: TableRun, tables: tuple[str, ...], tasks: tuple[str, ...] = (), rows: tuple[str, ...] = ()
+) -> list[CellCheck]:
+    """What :func:`run_tables` would reuse and compute, cell by cell (:func:`~diffusebot_cli.runs.table.check_table`)."""
+    from diffusebot_cli.runs.table import check_table
+
+    return [c for spec in table_specs(run, tables, tasks, rows).values() for c in check_table(spec, run.folder)]

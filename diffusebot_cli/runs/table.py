@@ -110,6 +110,43 @@ def _same_cell_elsewhere(folder: Path, row: str, task: str, parts: Parts) -> dic
     return None
 
 
+def _cached(folder: Path, table: str, row: str, task: str, parts: Parts) -> tuple[dict | None, str | None, bool]:
+    """A cell's cached record made from ``parts``: from its own place, else the same row's in another
+    table (``shared``). Returns (record or None, why its own place's record does not match or None,
+    shared)."""
+    saved = _read_cell(_cell_path(folder, table, row, task))
+    stale = key_mismatch(saved, parts) if saved is not None else None
+    if saved is not None and stale is None:
+        return saved, None, False
+    shared = _same_cell_elsewhere(folder, row, task, parts)
+    if shared is not None:
+        return {**shared, "row": row}, None, True
+    return None, stale, False
+
+
+class CellCheck(NamedTuple):
+    """What :func:`compute_table` would do with one cell: ``status`` is "cached" (its key matches),
+    "shared" (the same row's cell in another table has its key), "stale" (cached from other content;
+    ``detail`` says which parts differ) or "missing"."""
+
+    table: str
+    row: str
+    task: str
+    status: str
+    detail: str = ""
+
+
+def check_table(spec: TableSpec, folder: Path) -> list[CellCheck]:
+    """Each cell's :class:`CellCheck`, computing no score and writing nothing."""
+    out = []
+    for row in spec.rows:
+        for task in spec.tasks:
+            saved, stale, shared = _cached(folder, spec.name, row.label, task, row.key(task))
+            status = "shared" if shared else "cached" if saved is not None else "stale" if stale else "missing"
+            out.append(CellCheck(spec.name, row.label, task, status, stale or ""))
+    return out
+
+
 def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
     """Every cell of ``spec``: from the cache where its key matches (in this table's place, else the
     same row's in another table), else computed, timed and cached."""
@@ -119,15 +156,11 @@ def compute_table(spec: TableSpec, folder: Path) -> dict[tuple[str, str], Cell]:
         for row, task in todo:
             path = _cell_path(folder, spec.name, row.label, task)
             parts = row.key(task)
-            saved = _read_cell(path)
-            stale = key_mismatch(saved, parts) if saved is not None else None
-            if saved is None or stale:
-                shared = _same_cell_elsewhere(folder, row.label, task, parts)
-                if shared is not None:
-                    saved, stale = {**shared, "row": row.label}, None
-                    with atomic_path(path) as tmp:
-                        tmp.write_text(json.dumps(saved))
-            if saved is not None and stale is None:
+            saved, stale, shared = _cached(folder, spec.name, row.label, task, parts)
+            if shared:
+                with atomic_path(path) as tmp:
+                    tmp.write_text(json.dumps(saved))
+            if saved is not None:
                 cells[(row.label, task)] = Cell(saved["scores"], saved.get("wall_s"))
             else:
                 if stale:

@@ -16,7 +16,7 @@ from diffusebot_cli.design.embed_opt import HISTORY_COLUMNS, EmbedOptState
 from diffusebot_cli.errors import DiffusebotError
 from diffusebot_cli.recipes import TASKS, load_recipe
 from diffusebot_cli.runs import cells as table_cells
-from diffusebot_cli.runs import paper_tables
+from diffusebot_cli.runs import paper_tables, table
 from diffusebot_cli.runs.embed_opt import checkpoint_parts, save_state
 from diffusebot_cli.runs.paper_tables import select_rows
 from diffusebot_cli.runs.table import Row, TableSpec, compute_table, write_table
@@ -397,3 +397,34 @@ def test_a_corrupt_cell_is_recomputed(tmp_path):
     out = write_table(spec(again), tmp_path)
     assert again == [(1.0, "landing")]
     assert "1.140 ± 0.070 (2)" in out["md"].read_text()
+
+
+def test_check_says_what_a_run_would_reuse_and_compute_and_touches_nothing(tmp_path):
+    write_table(spec([]), tmp_path)
+    (tmp_path / "cells" / "table_1" / "eo" / "landing.json").unlink()
+    before = sorted((p, p.read_bytes()) for p in tmp_path.rglob("*") if p.is_file())
+
+    def row(label, offset, calls):
+        return Row(label, lambda task: calls.append(task) or [offset], lambda task: {"offset": offset})
+
+    calls = []
+    moved = TableSpec("Table 1", "stand-in", (row("none", 0.5, calls), row("EO", 1.0, calls)), ("crawling", "landing"))
+    other = TableSpec("Table 5", "stand-in", (row("EO", 1.0, calls),), ("crawling",))
+    checks = table.check_table(moved, tmp_path) + table.check_table(other, tmp_path)
+    assert [(c.row, c.task, c.status) for c in checks] == [
+        ("none", "crawling", "stale"), ("none", "landing", "stale"),  # cached from offset 0.0
+        ("EO", "crawling", "cached"), ("EO", "landing", "missing"),
+        ("EO", "crawling", "shared"),  # Table 1's EO cell has Table 5's key
+    ]
+    assert checks[0].detail == "offset 0.0 -> 0.5" and checks[2].detail == ""
+    assert calls == [] and sorted((p, p.read_bytes()) for p in tmp_path.rglob("*") if p.is_file()) == before
+
+
+def test_cli_check_lists_the_cells_a_run_would_compute(run_cli, tmp_path):
+    proc = run_cli("table", "--check", "--profile", "quick", "--tables", "2", "--tasks", "crawling", "--n", "2",
+                   "-o", tmp_path / "t")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[-1] == f"0 of {len(lines) - 1} cells would be read from {tmp_path / 't'}, {len(lines) - 1} computed"
+    assert all(line.split()[0] == "missing" and "Table 2 / " in line for line in lines[:-1]) and len(lines) > 2
+    assert not (tmp_path / "t" / "cells").exists()
