@@ -505,9 +505,9 @@ def table_command(
     if check:
         checks = check_tables(TableRun(output, profile=profile, n=n, seed=ctx.obj.seed), table_list, task_list, row_list)
         for c in checks:
-            if c.status not in ("cached", "shared"):
+            if not c.read:
                 typer.echo(f"{c.status:>7}  {c.table} / {c.row} / {c.task}" + (f": {c.detail}" if c.detail else ""))
-        reused = sum(c.status in ("cached", "shared") for c in checks)
+        reused = sum(c.read for c in checks)
         typer.echo(f"{reused} of {len(checks)} cells would be read from {output}, {len(checks) - reused} computed")
         return
     run = TableRun(

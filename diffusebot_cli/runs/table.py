@@ -135,6 +135,11 @@ class CellCheck(NamedTuple):
     status: str
     detail: str = ""
 
+    @property
+    def read(self) -> bool:
+        """A run reads this cell instead of computing it."""
+        return self.status in ("cached", "shared")
+
 
 def check_table(spec: TableSpec, folder: Path) -> list[CellCheck]:
     """Each cell's :class:`CellCheck`, computing no score and writing nothing."""

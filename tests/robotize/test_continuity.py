@@ -2,13 +2,11 @@
 smoothly weighted normal neighbourhoods, and a placement that ignores a particle joining at fill 0."""
 
 import functools
-import json
 
 import numpy as np
 import pytest
 import trimesh
 
-from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.design.objective import robot_spec
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.robotize.normals import centroid_normals
@@ -17,7 +15,7 @@ from diffusebot_cli.robotize.solidify import soft_solidify, solidify
 from diffusebot_cli.sim.simulate import evaluate
 from diffusebot_cli.sim.tasks import RobotSpec
 from diffusebot_cli.sim.tasks.base import solid_bounds
-from tests.robotize.draw_continuity_samples import prior_settings, samples_path
+from tests.robotize.draw_continuity_samples import provenance, samples_path
 from tests.sim import robots
 
 H = 0.005
@@ -94,13 +92,12 @@ MOVING = 0.005
 @functools.cache
 def _shipped_sample_and_noisy(task: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """Seed ``seed``'s sample of the task's shipped embedding (drawn once by
-    ``python -m tests.robotize.draw_continuity_samples``: a sample's bits are the CPU's), and the
+    ``python -m tests.robotize.draw_continuity_samples``: a sample's bits are the CPU's; refused once
+    the weights, the condition or the prior settings differ from the file's), and the
     same sample under 1e-4 of its size in Gaussian noise."""
     with np.load(samples_path(task)) as data:
-        assert str(data["weights_sha256"]) == weights_hash(None), (
-            "the shipped prior changed: redraw with python -m tests.robotize.draw_continuity_samples")
-        assert json.loads(str(data["prior_settings"])) == prior_settings(task), (
-            "the quick recipe's prior settings changed: redraw with python -m tests.robotize.draw_continuity_samples")
+        changed = [name for name, value in provenance(task).items() if str(data[name]) != value]
+        assert not changed, f"{', '.join(changed)} changed: redraw with python -m tests.robotize.draw_continuity_samples"
         x = data["samples"][seed]
     noisy = x + np.random.default_rng(seed).normal(0, 1e-4 * np.ptp(x, axis=0).max(), x.shape)
     return x, noisy.astype(np.float32)
