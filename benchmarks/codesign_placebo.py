@@ -4,7 +4,9 @@ the sign-flipped gradient and a random direction of the same norm (issue: "a pla
 Usage: python benchmarks/codesign_placebo.py --task crawling [--n 20] [--seed 0] [--workers 2]
            [--profile quick] [--set key=value ...] [--table-folder results/standard] [-o placebo_crawling.json]
 Each mode runs ``codesign_for_task`` from the task's shipped embedding on seeds seed..seed+n-1
-(the same x_T per seed in every mode). Reports each mode's mean score and, for every pair of
+(the same x_T per seed in every mode); mode ``none`` scores those seeds' samples as drawn, without
+co-design (Table 1's EO row when the condition is an optimised embedding), on the same machine and
+recipe overrides, so co-design's own gain pairs with them. Reports each mode's mean score and, for every pair of
 modes, the paired mean difference with a 95% t interval, the paired t-test's and the Wilcoxon
 signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
 change per co-design step. The JSON keeps the per-seed scores.
@@ -19,6 +21,7 @@ import argparse
 import json
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -27,9 +30,19 @@ import torch
 from diffusebot_cli.design.codesign import GRADIENTS
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
-from diffusebot_cli.recipes import load_recipe
+from diffusebot_cli.recipes import Recipe, load_recipe
 from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.codesign import codesign_for_task
+
+
+@dataclass
+class _OverriddenRun(TableRun):
+    """A table run whose recipes take this benchmark's ``--set`` overrides (for the ``none`` mode)."""
+
+    sets: tuple[str, ...] = ()
+
+    def recipe(self, task: str, overrides: tuple[str, ...] = ()) -> Recipe:
+        return load_recipe(task, self.profile, [*self.sets, *overrides])
 
 
 def main() -> None:
@@ -40,7 +53,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--set", dest="sets", action="append", default=[])
-    parser.add_argument("--modes", default=",".join(GRADIENTS), help="gradient modes to run, of true,flipped,random")
+    parser.add_argument("--modes", default=",".join(GRADIENTS),
+                        help="modes to run: gradient modes of true,flipped,random, and none (no co-design)")
     parser.add_argument("--table-folder", type=Path,
                         help="a `diffusebot table` run folder: its EO embedding, and its EO + CD scores as the true mode")
     parser.add_argument("-o", "--output", type=Path)
@@ -60,7 +74,12 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for mode in args.modes.split(","):
             start = time.perf_counter()
-            if table is not None and mode == "true":
+            if mode == "none":
+                run = _OverriddenRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers,
+                                     sets=tuple(args.sets))
+                scores[mode] = run.sample_scores(args.task, cond)
+                steps = []
+            elif table is not None and mode == "true":
                 scores[mode] = table.codesign_scores(args.task, overrides=tuple(args.sets))
                 steps = []  # the table's cache keeps the scores, not the steps' terms
             else:
@@ -75,7 +94,8 @@ def main() -> None:
                   f"RMS score term {terms[mode]['score_term']:.3g}, physics term {terms[mode]['physics_term']:.3g}, "
                   f"controller change per co-design step {terms[mode]['control_change']:.3g}", flush=True)
             pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
-                     for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"))
+                     for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"), ("true", "none"),
+                                  ("random", "none"))
                      if a in scores and b in scores}
             result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
                       "table_folder": str(args.table_folder or ""), "scores": scores, "wall_s": wall, "terms": terms,
