@@ -10,13 +10,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
 from diffusebot_cli.design.baselines import METHODS as BASELINES
+from diffusebot_cli.prior.generate import EMBEDDINGS_DIR
 from diffusebot_cli.recipes import TASKS
 from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.table import CellCheck, Row, TableSpec
 
 # Table 5's manually designed text (paper Sec. 3.4)
 MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
+# its embedding, shipped: the text encoder's bits are the CPU's, so a cell keyed by an embedding
+# computed here would be stale on another CPU (tests/runs/test_paper_tables.py keeps it the text's)
+MANUAL_TEXT_EMBEDDING = EMBEDDINGS_DIR / "manual_text.npy"
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:
@@ -49,7 +55,7 @@ def table5(run: TableRun) -> TableSpec:
     return TableSpec(
         "Table 5",
         "ablation on embedding optimisation (crawling): MT manual text, FT finetuning",
-        (run.prompt_row("MT", MANUAL_TEXT), run.finetuned_row("FT"), run.optimised_row("EO")),
+        (run.sample_row("MT", lambda task: np.load(MANUAL_TEXT_EMBEDDING)), run.finetuned_row("FT"), run.optimised_row("EO")),
         ("crawling",),
         orderings=(("EO", "MT"), ("EO", "FT")),
     )
