@@ -21,6 +21,6 @@ def test_the_manual_text_cell_is_keyed_by_the_shipped_file_not_the_encoder(tmp_p
         raise AssertionError("the text encoder's bits are the CPU's: Table 5's key must not call it")
 
     monkeypatch.setattr(cells, "embed_prompts", refuse)
-    row = paper_tables.table5(TableRun(tmp_path, profile="standard"))
-    manual = next(r for r in row.rows if r.label == "MT")
+    table5 = paper_tables.table5(TableRun(tmp_path, profile="standard"))
+    manual = next(r for r in table5.rows if r.label == "MT")
     assert manual.key("crawling")["condition"] == condition_hash(np.load(MANUAL_TEXT_EMBEDDING))
