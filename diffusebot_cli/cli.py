@@ -71,7 +71,30 @@ def load_task_recipe(task: str, recipe: Path | None, profile: str, sets: list[st
     return loaded
 
 
-def _note_bf16(precision: str, option: str = "--set prior.precision=fp32") -> None:
+PrecisionOpt = Annotated[str | None, typer.Option(
+    "--precision", help="sampling precision: auto (bf16 where the CPU has bfloat16 instructions, else fp32; "
+    "`diffusebot info` says which), bf16 or fp32; default: the recipe's prior.precision")]
+
+
+def _check_precision(precision: str) -> None:
+    from diffusebot_cli.info import PRECISIONS
+
+    if precision not in PRECISIONS:
+        raise DiffusebotError(f"--precision must be {', '.join(PRECISIONS[:-1])} or {PRECISIONS[-1]}, got '{precision}'")
+
+
+def _with_precision(sets: list[str] | None, precision: str | None) -> list[str]:
+    """``sets`` plus the ``prior.precision`` that ``--precision`` resolves to on the CPU, where the
+    design loops sample (none: the recipe's). As a recipe override it is part of every cache key."""
+    if precision is None:
+        return list(sets or [])
+    from diffusebot_cli.info import resolve_precision
+
+    _check_precision(precision)
+    return list(sets or []) + [f"prior.precision={resolve_precision(precision, 'cpu')}"]
+
+
+def _note_bf16(precision: str, option: str = "--precision auto") -> None:
     """Say when a command's sampling would run at an emulated bf16 (``info.bf16_note``): on a
     terminal only, like a progress bar, so a bad input's error stays a redirected run's one line."""
     from diffusebot_cli.info import bf16_note
@@ -225,7 +248,7 @@ def generate_command(
     ] = "cpu",
 ) -> None:
     """Sample surface point clouds from the diffusion prior."""
-    from diffusebot_cli.info import PRECISIONS, resolve_precision
+    from diffusebot_cli.info import resolve_precision
     from diffusebot_cli.prior.device import resolve_device
     from diffusebot_cli.prior.generate import generate_samples
     from diffusebot_cli.runs.generate import write_generated
@@ -239,8 +262,7 @@ def generate_command(
     seed = ctx.obj.seed if seed is None else seed
     if not 0 <= seed < 2**63:
         raise DiffusebotError(f"--seed must be in 0..2^63-1, got {seed}")
-    if precision not in PRECISIONS:
-        raise DiffusebotError(f"--precision must be {', '.join(PRECISIONS[:-1])} or {PRECISIONS[-1]}, got '{precision}'")
+    _check_precision(precision)
     where = resolve_device(device, flag="--device")
     precision = resolve_precision(precision, where.type)
     if where.type == "cpu":
@@ -338,12 +360,13 @@ def embed_opt_command(
     recipe: RecipeOpt = None,
     profile: ProfileOpt = "quick",
     sets: SetOpt = None,
+    precision: PrecisionOpt = None,
 ) -> None:
     """Embedding optimisation (Algorithm 1): train the condition c on the prior's own best samples."""
     from diffusebot_cli.runs.embed_opt import embed_opt_for_task
     from diffusebot_cli.runs.evaluate import fan_out
 
-    loaded = load_task_recipe(task, recipe, profile, sets)
+    loaded = load_task_recipe(task, recipe, profile, _with_precision(sets, precision))
     _note_bf16(loaded.prior.precision)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
     check_output(out, "-o", kind="embedding")
@@ -388,12 +411,13 @@ def codesign_command(
     recipe: RecipeOpt = None,
     profile: ProfileOpt = "quick",
     sets: SetOpt = None,
+    precision: PrecisionOpt = None,
 ) -> None:
     """Diffusion as co-design (Algorithm 2): sample a robot with simulator gradients in the loop."""
     from diffusebot_cli.runs.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
     from diffusebot_cli.runs.evaluate import fan_out
 
-    overrides = list(sets or []) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
+    overrides = _with_precision(sets, precision) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     condition_file = None if embedding in (None, "null") else Path(embedding)
     check_output(output, "-o", kind="design", inputs=[condition_file])
     check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[condition_file])

@@ -12,8 +12,9 @@ $DB info
 # What the prior proposes for a prompt (a sheet of samples).
 $DB generate --prompt "a four-legged animal" --n 8 -o "$OUT/samples.h5" --png "$OUT/samples.png"
 # Co-design a crawler from the shipped crawling embedding (best of 2 seeds), with its video and
-# the design's evolution across diffusion time.
-$DB codesign --task crawling --profile quick --n 2 -o "$OUT/design.h5" \
+# the design's evolution across diffusion time; sampling at bf16 where the CPU has bfloat16
+# instructions and at fp32 where it would emulate them (several times slower), as `generate` does.
+$DB codesign --task crawling --profile quick --n 2 --precision auto -o "$OUT/design.h5" \
     --video "$OUT/design.mp4" --evolution-png "$OUT/evolution.png"
 $DB inspect "$OUT/design.h5"
 # Printable files: the body in millimetres, one mesh per actuator region, the controller.

@@ -130,6 +130,8 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("generate", "--prompt", "a dog", "--steps", "0"), "--steps"),
     (("generate", "--prompt", "a dog", "--sampler", "euler"), "--sampler"),
     (("generate", "--prompt", "a dog", "--precision", "fp8"), "--precision"),
+    (("codesign", "--task", "crawling", "--precision", "fp8"), "--precision must be auto, bf16 or fp32"),
+    (("embed-opt", "--task", "crawling", "--precision", "half"), "--precision must be auto, bf16 or fp32"),
     (("generate", "--prompt", "   "), "--prompt is empty"),
     (("generate", "--prompt", "a \udcff dog"), "--prompt is not valid UTF-8"),
     (("embed-opt", "--task", "crawling", "-o", "eo.h5", "--mode", "text", "--prompt", "\udcff"), "not valid UTF-8"),

@@ -2,6 +2,10 @@
 
 import pytest
 
+from diffusebot_cli.cli import _with_precision
+from diffusebot_cli.info import resolve_precision
+from diffusebot_cli.recipes import load_recipe
+
 from ..conftest import assert_one_line_error
 
 
@@ -34,3 +38,12 @@ def test_the_recipes_sim_arch_reaches_every_design_command(run_cli, tmp_path, co
     result = run_cli(*command, "--set", "sim.arch=cuda", "-o", tmp_path / "out.h5")
     assert_one_line_error(result, "sim.arch cuda: no CUDA device")
     assert not list(tmp_path.iterdir())
+
+
+def test_precision_option_overrides_the_recipes_and_none_keeps_it():
+    assert _with_precision(["codesign.kappa=0"], None) == ["codesign.kappa=0"]
+    assert load_recipe("crawling", "quick", _with_precision(None, None)).prior.precision == "bf16"  # the shipped recipe's
+    assert load_recipe("crawling", "quick", _with_precision(None, "fp32")).prior.precision == "fp32"
+    # after the --set overrides, so the option wins; auto resolves on this CPU, where the loops sample
+    sets = _with_precision(["prior.precision=fp32"], "auto")
+    assert load_recipe("crawling", "quick", sets).prior.precision == resolve_precision("auto", "cpu")
