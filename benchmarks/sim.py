@@ -9,6 +9,7 @@ table for docs/BENCHMARKS.md.
     python benchmarks/sim.py --only cold                                       # cold compile
     python benchmarks/sim.py --only batch                  # several robots in one rollout vs a pool
     python benchmarks/sim.py --only ab --other ../wt-old --rounds 3   # this checkout vs another, in turn
+    python benchmarks/sim.py --arch cuda --only tasks peer batch      # on a CUDA GPU (benchmarks/device/)
 
 Task rows: the quadruped primitive robotized for each task, the prescribed controller, the full
 horizon (recipe frames x substeps). "fwd" is a rollout without gradients; "fwd+bwd" records the
@@ -39,6 +40,16 @@ ROOT = Path(__file__).resolve().parents[1]
 PEER = Path(__file__).resolve().parent.parent.parent / "shared" / "peers" / "genesis_mpm.py"
 TASKS = ("balancing", "landing", "crawling", "hurdling", "gripping", "moving_box")
 BATCH_GAP_CELLS = 6  # empty cells between two robots of a batched rollout (a stencil reaches 1.5)
+# the simulator's arch in the workers (``--arch``, passed down through the environment)
+ARCH = os.environ.get("DIFFUSEBOT_BENCH_ARCH", "cpu")
+
+
+def sync() -> None:
+    """Wait for the device's queued kernels, so a timer read after a rollout on a GPU includes them."""
+    if ARCH != "cpu":
+        import taichi as ti
+
+        ti.sync()
 
 
 def peak_rss_mb() -> float:
@@ -61,18 +72,19 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
     robot = robot_from_mesh(primitive_mesh("quadruped", recipe.setup.workspace), recipe)
     spec = RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness)
     t = get_task(task)
-    ep = t.build(spec, recipe, arch="cpu", frames=frames)
+    ep = t.build(spec, recipe, arch=ARCH, frames=frames)
     n_frames = ep.frames
     sub = n_frames * ep.sim.scene.substeps
     tc = time.perf_counter()
     with torch.no_grad():
         ep.run(frames=1)  # compile / load the forward kernels
-    out = dict(kind="task", task=task, profile=profile, particles=ep.sim.n, robot_particles=ep.n_robot,
+    out = dict(kind="task", arch=ARCH, task=task, profile=profile, particles=ep.sim.n, robot_particles=ep.n_robot,
                grid=list(ep.sim.scene.dims), cells=ep.sim.scene.n_cells, frames=n_frames, substeps=sub,
                dx=recipe.sim.dx, dt=recipe.sim.dt, warmup_fwd_s=round(time.perf_counter() - tc, 2))
     t0, c0 = time.perf_counter(), time.process_time()
     with torch.no_grad():
         traj = ep.run()
+        sync()
     fwd = time.perf_counter() - t0
     out.update(fwd_cpu_s=round(time.process_time() - c0, 3), fwd_s=round(fwd, 3), fwd_pss=ep.sim.n * sub / fwd,
                metric=t.metric(traj, ep),
@@ -86,6 +98,7 @@ def worker_task(task: str, profile: str, frames: int | None, grad: bool) -> dict
             loss = t.loss(traj, ep)
             tb, cb = time.perf_counter(), time.process_time()
             loss.backward()
+            sync()
             out["bwd_cpu_s"] = round(time.process_time() - cb, 3)
             return time.perf_counter() - tb
 
@@ -129,7 +142,7 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
     upper = (0.4, 0.2, 0.2) if layout == "task" else (1.0, 1.0, 1.0)
     scene = Scene.around((0.0, 0.0, 0.0), upper, dx, ground_y=plane, dt=dt, substeps=17, friction=0.5,
                          actuation_strength=0.0, spacing=psize)
-    sim = Simulation(scene, Particles.solid(x, psize, 3e5, 0.2, 1000.0), arch="cpu")
+    sim = Simulation(scene, Particles.solid(x, psize, 3e5, 0.2, 1000.0), arch=ARCH)
     v = torch.tensor([0.3, -0.3, 0.0], dtype=sim.torch_dtype)
 
     def run(n, with_grad):
@@ -138,11 +151,12 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
         with ctx:
             traj = rollout(sim, None, n, v0=vv.expand(sim.n, 3))
             com_x = traj.positions()[-1][:, 0].mean()
+        sync()
         return vv, com_x, traj
 
     tw = time.perf_counter()
     run(2, grad)[1].backward() if grad else run(2, False)
-    out = dict(kind="cube", layout=layout, particles=sim.n, grid=list(scene.dims), cells=scene.n_cells,
+    out = dict(kind="cube", arch=ARCH, layout=layout, particles=sim.n, grid=list(scene.dims), cells=scene.n_cells,
                dt_sub=dt, substeps=steps * 17, warmup_s=round(time.perf_counter() - tw, 2),
                threads=os.environ.get("TI_NUM_THREADS", "taichi default (all cores)"))
     t0, c0 = time.perf_counter(), time.process_time()
@@ -157,6 +171,7 @@ def worker_cube(layout: str, grad: bool, steps: int) -> dict:
         tf = time.perf_counter() - t1
         tb = time.perf_counter()
         com_x.backward()
+        sync()
         bwd = time.perf_counter() - tb
         out.update(fwdbwd_cpu_s=round(time.process_time() - c1, 3), fwd_graph_s=round(tf, 3), bwd_s=round(bwd, 3),
                    fwdbwd_s=round(tf + bwd, 3),
@@ -188,12 +203,12 @@ def worker_batch(batch: int, grad: bool) -> dict:
     recipe = load_recipe("crawling", profile="quick")
     robot = robot_from_mesh(primitive_mesh("quadruped", recipe.setup.workspace), recipe)
     task = get_task("crawling")
-    ep = task.build(RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness), recipe, arch="cpu")
+    ep = task.build(RobotSpec(robot.positions, robot.actuator, robot.fibre, robot.stiffness), recipe, arch=ARCH)
     one, scene = ep.sim.particles, ep.sim.scene
     pitch = int(np.ceil(np.ptp(one.x[:, 2]) / scene.dx)) + BATCH_GAP_CELLS
     parts = Particles.concat([dataclasses.replace(one, x=one.x + [0.0, 0.0, b * pitch * scene.dx]) for b in range(batch)])
     dims = (scene.dims[0], scene.dims[1], scene.dims[2] + (batch - 1) * pitch)
-    sim = Simulation(dataclasses.replace(scene, dims=dims), parts, arch="cpu")
+    sim = Simulation(dataclasses.replace(scene, dims=dims), parts, arch=ARCH)
     frames, sub = ep.frames, ep.frames * scene.substeps
 
     def run(with_grad: bool, n_frames: int = frames):
@@ -203,10 +218,11 @@ def worker_batch(batch: int, grad: bool) -> dict:
             loss = traj.positions()[-1][:, 0].mean()
         if with_grad:
             loss.backward()
+        sync()
         return traj
 
     run(grad, 1)  # compile / load the kernels
-    out = dict(kind="batch", batch=batch, particles=sim.n, cells=sim.scene.n_cells, substeps=sub,
+    out = dict(kind="batch", arch=ARCH, batch=batch, particles=sim.n, cells=sim.scene.n_cells, substeps=sub,
                threads=os.environ.get("TI_CPU_MAX_NUM_THREADS", "taichi default (all cores)"))
     t0, c0 = time.perf_counter(), time.process_time()
     traj = run(False)
@@ -232,7 +248,9 @@ def worker_batch(batch: int, grad: bool) -> dict:
 
 def spawn(args: list[str], env: dict | None = None, timeout: float = 3600, root: Path = ROOT) -> dict:
     """Run a worker of this script in ``root``'s checkout (its own copy of the script and package)."""
-    e = dict(os.environ, PYTHONPATH=str(root), **(env or {}))
+    # the checkout first, then whatever the caller's path holds (packages installed beside it)
+    path = os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH", "")]))
+    e = dict(os.environ, PYTHONPATH=path, **(env or {}))
     proc = subprocess.run([sys.executable, str(root / "benchmarks" / "sim.py"), *args], capture_output=True, text=True,
                           env=e, timeout=timeout, cwd=root)
     if proc.returncode != 0:
@@ -256,7 +274,17 @@ def genesis(python: str, grad: bool, threads: int) -> dict:
 def machine() -> dict:
     cpu = next((ln.split(":", 1)[1].strip() for ln in Path("/proc/cpuinfo").read_text().splitlines()
                 if ln.startswith("model name")), platform.processor())
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+    out = {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "arch": ARCH}
+    if ARCH == "cuda":
+        import torch
+
+        out["gpu"] = torch.cuda.get_device_name() if torch.cuda.is_available() else "none visible to torch"
+    return out
+
+
+def _on(row: dict) -> str:
+    """`` (cuda)`` for a row measured off the CPU; rows before ``--arch`` existed ran on the CPU."""
+    return "" if row.get("arch", "cpu") == "cpu" else f" ({row['arch']})"
 
 
 def table(path: Path) -> str:
@@ -268,7 +296,7 @@ def table(path: Path) -> str:
     for r in rows:
         if r.get("kind") == "task" and "bwd_cpu_s" in r:
             sub = r["particles"] * r["substeps"]
-            out.append(f"| {r['task']} | {r['profile']} | {r['particles']:,} | {'x'.join(map(str, r['grid']))} | "
+            out.append(f"| {r['task']} | {r['profile']}{_on(r)} | {r['particles']:,} | {'x'.join(map(str, r['grid']))} | "
                        f"{r['fwd_cpu_s']:.2f} | {sub / r['fwd_cpu_s'] / 1e6:.2f} | {r['bwd_cpu_s']:.2f} | "
                        f"{r['bwd_cpu_over_fwd_cpu']:.2f} | {r['fwd_cpu_s'] + r['bwd_cpu_s']:.2f} | "
                        f"{r['fwd_s']:.1f} / {r['fwdbwd_s']:.1f} | {r['bwd_over_fwd']:.2f} | "
@@ -286,7 +314,7 @@ def table(path: Path) -> str:
                 out.append(f"| {r['kind']} | error: {r['error'].strip().splitlines()[-1][:80]} | | | | | |")
                 continue
             if r["kind"] == "cube":
-                name, grid = f"ours, {r['layout']} grid", "x".join(map(str, r["grid"]))
+                name, grid = f"ours, {r['layout']} grid{_on(r)}", "x".join(map(str, r["grid"]))
                 fcpu, fb, fbcpu = r.get("fwd_cpu_s"), r.get("fwdbwd_s"), r.get("fwdbwd_cpu_s")
                 pss = r["fwd_pss"]
             else:
@@ -332,13 +360,15 @@ def table(path: Path) -> str:
                 out.append(f"| process pool, {r['workers']} one-thread workers at once | {len(runs)} | {runs[0]['cells']:,} | "
                            f"{fwd:.0f} | {fb:.0f} | {cpu[0]:.2f} / {cpu[1]:.2f} |")
             else:
-                out.append(f"| one rollout, batch {r['batch']} side by side (2 threads) | {r['batch']} | {r['cells']:,} | "
+                where = _on(r) or " (2 threads)"
+                out.append(f"| one rollout, batch {r['batch']} side by side{where} | {r['batch']} | {r['cells']:,} | "
                            f"{r['fwd_robot_substeps_per_s']:.0f} | {r['fwdbwd_robot_substeps_per_s']:.0f} | "
                            f"{r['fwd_cpu_s'] / r['batch']:.2f} / {r['fwdbwd_cpu_s'] / r['batch']:.2f} |")
     return "\n".join(out) + "\n"
 
 
 def main() -> None:
+    global ARCH
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--worker", nargs="*", help=argparse.SUPPRESS)
     p.add_argument("--json", type=Path, default=None, help="append result lines here")
@@ -351,11 +381,13 @@ def main() -> None:
     p.add_argument("--tasks", default=",".join(TASKS))
     p.add_argument("--profiles", default="quick,paper")
     p.add_argument("--genesis-python", default="/tmp/gs/bin/python")
+    p.add_argument("--arch", choices=["cpu", "cuda"], default=ARCH, help="the simulator's arch in every worker")
     p.add_argument("--table", type=Path, default=None, help="print Markdown tables of a results file and exit")
     a = p.parse_args()
     if a.table is not None:
         print(table(a.table), end="")
         return
+    ARCH = os.environ["DIFFUSEBOT_BENCH_ARCH"] = a.arch  # the workers read it from the environment
     if a.worker is not None:
         kind, *rest = a.worker
         if kind == "task":
@@ -368,14 +400,20 @@ def main() -> None:
             res = worker_cube(layout, grad == "1", int(steps))
         print(json.dumps(res))
         return
-    results = [dict(kind="machine", **machine())]
+    if ARCH != "cpu":
+        from diffusebot_cli.sim.runtime import SimulationError, check_arch
 
+        try:
+            check_arch(ARCH)
+        except SimulationError as err:
+            p.exit(2, f"sim.py: {err}\n")
     def emit(r):
-        results.append(r)
         print(json.dumps(r), flush=True)
         if a.json:
             with open(a.json, "a") as fh:
                 fh.write(json.dumps(r) + "\n")
+
+    emit(dict(kind="machine", **machine()))
 
     if "cold" in (a.only or []):
         with tempfile.TemporaryDirectory() as cache:
