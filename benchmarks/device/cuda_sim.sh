@@ -9,7 +9,8 @@ set -uo pipefail
 KIT=.devkit
 SITE=/tmp/site
 mkdir -p "$SITE"
-tar -C "$SITE" -xJf "$KIT/taichi-site.tar.xz" || exit 1
+# Python's own lzma, in case the image's tar has no xz
+python3 -c "import sys, tarfile; tarfile.open(sys.argv[1]).extractall(sys.argv[2])" "$KIT/taichi-site.tar.xz" "$SITE" || exit 1
 python3 -m pip install -q --no-index --no-deps --no-compile --no-cache-dir --target "$SITE" "$KIT"/*.whl || exit 1
 export PYTHONPATH="$SITE:$PWD"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
