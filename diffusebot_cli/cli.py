@@ -83,7 +83,7 @@ def _check_precision(precision: str) -> None:
         raise DiffusebotError(f"--precision must be {', '.join(PRECISIONS[:-1])} or {PRECISIONS[-1]}, got '{precision}'")
 
 
-def _with_precision(sets: list[str] | None, precision: str | None) -> list[str]:
+def precision_overrides(sets: list[str] | None, precision: str | None) -> list[str]:
     """``sets`` plus the ``prior.precision`` that ``--precision`` resolves to on the CPU, where the
     design loops sample (none: the recipe's). As a recipe override it is part of every cache key."""
     if precision is None:
@@ -366,7 +366,7 @@ def embed_opt_command(
     from diffusebot_cli.runs.embed_opt import embed_opt_for_task
     from diffusebot_cli.runs.evaluate import fan_out
 
-    loaded = load_task_recipe(task, recipe, profile, _with_precision(sets, precision))
+    loaded = load_task_recipe(task, recipe, profile, precision_overrides(sets, precision))
     _note_bf16(loaded.prior.precision)
     out = output or Path("runs") / "embed-opt" / loaded.task / "embedding.h5"
     check_output(out, "-o", kind="embedding")
@@ -417,7 +417,7 @@ def codesign_command(
     from diffusebot_cli.runs.codesign import codesign_conditions, codesign_for_task, save_evolution_strip
     from diffusebot_cli.runs.evaluate import fan_out
 
-    overrides = _with_precision(sets, precision) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
+    overrides = precision_overrides(sets, precision) + ([f"codesign.t_max={t_max}"] if t_max is not None else [])
     condition_file = None if embedding in (None, "null") else Path(embedding)
     check_output(output, "-o", kind="design", inputs=[condition_file])
     check_output(video, "--video", suffixes=(".mp4", ".gif"), inputs=[condition_file])

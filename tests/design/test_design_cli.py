@@ -2,7 +2,7 @@
 
 import pytest
 
-from diffusebot_cli.cli import _with_precision
+from diffusebot_cli.cli import precision_overrides
 from diffusebot_cli.info import resolve_precision
 from diffusebot_cli.recipes import load_recipe
 
@@ -41,9 +41,9 @@ def test_the_recipes_sim_arch_reaches_every_design_command(run_cli, tmp_path, co
 
 
 def test_precision_option_overrides_the_recipes_and_none_keeps_it():
-    assert _with_precision(["codesign.kappa=0"], None) == ["codesign.kappa=0"]
-    assert load_recipe("crawling", "quick", _with_precision(None, None)).prior.precision == "bf16"  # the shipped recipe's
-    assert load_recipe("crawling", "quick", _with_precision(None, "fp32")).prior.precision == "fp32"
+    assert precision_overrides(["codesign.kappa=0"], None) == ["codesign.kappa=0"]
+    assert load_recipe("crawling", "quick", precision_overrides(None, None)).prior.precision == "bf16"  # the shipped recipe's
+    assert load_recipe("crawling", "quick", precision_overrides(None, "fp32")).prior.precision == "fp32"
     # after the --set overrides, so the option wins; auto resolves on this CPU, where the loops sample
-    sets = _with_precision(["prior.precision=fp32"], "auto")
+    sets = precision_overrides(["prior.precision=fp32"], "auto")
     assert load_recipe("crawling", "quick", sets).prior.precision == resolve_precision("auto", "cpu")
