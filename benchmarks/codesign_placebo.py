@@ -6,7 +6,9 @@ Usage: python benchmarks/codesign_placebo.py --task crawling [--n 20] [--seed 0]
 Each mode runs ``codesign_for_task`` from the task's shipped embedding on seeds seed..seed+n-1
 (the same x_T per seed in every mode); mode ``none`` scores those seeds' samples as drawn, without
 co-design (Table 1's EO row when the condition is an optimised embedding), on the same machine and
-recipe overrides, so co-design's own gain pairs with them. Reports each mode's mean score and, for every pair of
+recipe overrides, so co-design's own gain pairs with them; mode ``null`` scores the same seeds'
+samples of the null condition (Table 1's "none" row: no embedding, no co-design), so the three
+rows of Table 1 can be drawn on one machine. Reports each mode's mean score and, for every pair of
 modes, the paired mean difference with a 95% t interval, the paired t-test's and the Wilcoxon
 signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
 change per co-design step. The JSON keeps the per-seed scores.
@@ -54,7 +56,7 @@ def main() -> None:
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--set", dest="sets", action="append", default=[])
     parser.add_argument("--modes", default=",".join(GRADIENTS),
-                        help="modes to run: gradient modes of true,flipped,random, and none (no co-design)")
+                        help="modes to run: gradient modes of true,flipped,random; none (no co-design); null (the null condition)")
     parser.add_argument("--table-folder", type=Path,
                         help="a `diffusebot table` run folder: its EO embedding, and its EO + CD scores as the true mode")
     parser.add_argument("-o", "--output", type=Path)
@@ -74,10 +76,10 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for mode in args.modes.split(","):
             start = time.perf_counter()
-            if mode == "none":
+            if mode in ("none", "null"):
                 run = _OverriddenRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers,
                                      sets=tuple(args.sets))
-                scores[mode] = run.sample_scores(args.task, cond)
+                scores[mode] = run.sample_scores(args.task, cond if mode == "none" else None)
                 steps = []
             elif table is not None and mode == "true":
                 scores[mode] = table.codesign_scores(args.task, overrides=tuple(args.sets))
@@ -95,7 +97,7 @@ def main() -> None:
                   f"controller change per co-design step {terms[mode]['control_change']:.3g}", flush=True)
             pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
                      for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"), ("true", "none"),
-                                  ("random", "none"))
+                                  ("random", "none"), ("none", "null"), ("true", "null"))
                      if a in scores and b in scores}
             result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
                       "table_folder": str(args.table_folder or ""), "scores": scores, "wall_s": wall, "terms": terms,

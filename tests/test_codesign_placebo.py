@@ -15,3 +15,22 @@ def test_none_mode_recipe_takes_the_benchmark_overrides_and_a_rows_own(tmp_path)
     assert recipe.prior.precision == "fp32"  # the shipped recipe says bf16
     assert recipe.codesign.t_max == 200
     assert run.recipe("hurdling").codesign.t_max == 400
+
+
+def test_null_mode_samples_the_null_condition_and_none_the_embedding(tmp_path, monkeypatch):
+    seen = {}
+
+    def sample_scores(self, task, cond, weights=None):
+        seen["null" if cond is None else "none"] = cond
+        return [0.1 * (cond is None) + 0.01 * i for i in range(self.n)]
+
+    monkeypatch.setattr(codesign_placebo._OverriddenRun, "sample_scores", sample_scores)
+    out = tmp_path / "arms.json"
+    monkeypatch.setattr("sys.argv", ["codesign_placebo.py", "--task", "crawling", "--n", "3", "--workers", "0",
+                                     "--modes", "none,null", "-o", str(out)])
+    codesign_placebo.main()
+    assert seen["null"] is None and seen["none"].shape == (codesign_placebo.np.load(
+        codesign_placebo.task_embedding_path("crawling")).shape)
+    import json
+    pairs = json.loads(out.read_text())["pairs"]
+    assert abs(pairs["none - null"]["mean_diff"] + 0.1) < 1e-12  # none's scores are null's minus 0.1
