@@ -23,7 +23,6 @@ import argparse
 import json
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -32,19 +31,10 @@ import torch
 from diffusebot_cli.design.codesign import GRADIENTS
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
-from diffusebot_cli.recipes import Recipe, load_recipe
+from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.codesign import codesign_for_task
-
-
-@dataclass
-class _OverriddenRun(TableRun):
-    """A table run whose recipes take this benchmark's ``--set`` overrides (for the ``none`` mode)."""
-
-    sets: tuple[str, ...] = ()
-
-    def recipe(self, task: str, overrides: tuple[str, ...] = ()) -> Recipe:
-        return load_recipe(task, self.profile, [*self.sets, *overrides])
+from diffusebot_cli.runs.paper_tables import OverriddenRun
 
 
 def main() -> None:
@@ -77,7 +67,7 @@ def main() -> None:
         for mode in args.modes.split(","):
             start = time.perf_counter()
             if mode in ("none", "null"):
-                run = _OverriddenRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers,
+                run = OverriddenRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers,
                                      sets=tuple(args.sets))
                 scores[mode] = run.sample_scores(args.task, cond if mode == "none" else None)
                 steps = []

@@ -513,30 +513,35 @@ def table_command(
     check: Annotated[bool, typer.Option(
         "--check", help="only say which cells the folder holds for these settings and which a run would compute "
         "(stale: cached from other content, and what differs); computes and writes nothing")] = False,
+    sets: Annotated[list[str] | None, typer.Option(
+        "--set", help="override a key of every task's recipe, e.g. --set codesign.sigma_scale=1.0 (part of each "
+        "cell's key: cells made without it are recomputed, so give such a run its own -o)")] = None,
+    precision: PrecisionOpt = None,
 ) -> None:
     """Measure the paper's Tables 1, 2 and 5 and the co-design ablations; write them as Markdown, CSV and PNG."""
-    from diffusebot_cli.recipes import recipe_path
-    from diffusebot_cli.runs.cells import TableRun
+    from diffusebot_cli.recipes import TASKS, load_recipe
     from diffusebot_cli.runs.evaluate import fan_out
-    from diffusebot_cli.runs.paper_tables import check_tables, run_tables
+    from diffusebot_cli.runs.paper_tables import OverriddenRun, check_tables, run_tables
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
-    for task in task_list:
-        recipe_path(task)  # an unknown task stops here, before hours of work
+    overrides = tuple(precision_overrides(sets, precision))
+    for task in task_list or TASKS:
+        # an unknown task or a bad --set stops here, before hours of work
+        sampling = load_recipe(task, profile, overrides).prior.precision
     check_output(output, "-o", folder=True)
     table_list = tuple(t.strip() for t in tables.split(",") if t.strip())
     row_list = tuple(r.strip() for r in rows.split(",") if r.strip())
+    settings = dict(profile=profile, n=n, seed=ctx.obj.seed, sets=overrides)
     if check:
-        checks = check_tables(TableRun(output, profile=profile, n=n, seed=ctx.obj.seed), table_list, task_list, row_list)
+        checks = check_tables(OverriddenRun(output, **settings), table_list, task_list, row_list)
         for c in checks:
             if not c.read:
                 typer.echo(f"{c.status:>7}  {c.table} / {c.row} / {c.task}" + (f": {c.detail}" if c.detail else ""))
         reused = sum(c.read for c in checks)
         typer.echo(f"{reused} of {len(checks)} cells would be read from {output}, {len(checks) - reused} computed")
         return
-    run = TableRun(
-        output, profile=profile, n=n, seed=ctx.obj.seed, workers=workers, ray_address=fan_out(ray_address, ray, workers)
-    )
+    _note_bf16(sampling)
+    run = OverriddenRun(output, **settings, workers=workers, ray_address=fan_out(ray_address, ray, workers))
     written = run_tables(run, table_list, task_list, row_list)
     for name, paths in written.items():
         typer.echo(paths["md"].read_text())  # verbatim Markdown: never wrapped or parsed as markup

@@ -182,6 +182,8 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("export", "missing.h5", "--stl", "m.stl"), "missing.h5"),
     (("table", "-o", "afile"), "is a file, not a folder"),
     (("table", "--tasks", "banana", "-o", "t"), "banana"),
+    (("table", "--set", "codesign.banana=1", "-o", "t"), "banana"),
+    (("table", "--precision", "fp16", "-o", "t"), "--precision"),
     # usage errors
     (("--seed", "abc", "info"), "--seed"),
     (("frobnicate",), "frobnicate"),

@@ -1,4 +1,4 @@
-"""benchmarks/codesign_placebo.py: the ``none`` mode's samples are drawn under the run's overrides."""
+"""benchmarks/codesign_placebo.py: the ``null`` mode draws the null condition's samples, ``none`` the embedding's."""
 
 import importlib.util
 
@@ -9,14 +9,6 @@ codesign_placebo = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(codesign_placebo)
 
 
-def test_none_mode_recipe_takes_the_benchmark_overrides_and_a_rows_own(tmp_path):
-    run = codesign_placebo._OverriddenRun(tmp_path, profile="standard", sets=("prior.precision=fp32",))
-    recipe = run.recipe("hurdling", ("codesign.t_max=200",))
-    assert recipe.prior.precision == "fp32"  # the shipped recipe says bf16
-    assert recipe.codesign.t_max == 200
-    assert run.recipe("hurdling").codesign.t_max == 400
-
-
 def test_null_mode_samples_the_null_condition_and_none_the_embedding(tmp_path, monkeypatch):
     seen = {}
 
@@ -24,7 +16,7 @@ def test_null_mode_samples_the_null_condition_and_none_the_embedding(tmp_path, m
         seen["null" if cond is None else "none"] = cond
         return [0.1 * (cond is None) + 0.01 * i for i in range(self.n)]
 
-    monkeypatch.setattr(codesign_placebo._OverriddenRun, "sample_scores", sample_scores)
+    monkeypatch.setattr(codesign_placebo.OverriddenRun, "sample_scores", sample_scores)
     out = tmp_path / "arms.json"
     monkeypatch.setattr("sys.argv", ["codesign_placebo.py", "--task", "crawling", "--n", "3", "--workers", "0",
                                      "--modes", "none,null", "-o", str(out)])

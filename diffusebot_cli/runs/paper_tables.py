@@ -8,13 +8,14 @@ which computes the scores and keys the cells, so this module is not part of the 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from diffusebot_cli.design.baselines import METHODS as BASELINES
 from diffusebot_cli.prior.generate import EMBEDDINGS_DIR
-from diffusebot_cli.recipes import TASKS
+from diffusebot_cli.recipes import TASKS, Recipe, load_recipe
 from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.table import CellCheck, Row, TableSpec
 
@@ -23,6 +24,20 @@ MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
 # its embedding, shipped: the text encoder's bits are the CPU's, so a cell keyed by an embedding
 # computed here would be stale on another CPU (tests/runs/test_paper_tables.py keeps it the text's)
 MANUAL_TEXT_EMBEDDING = EMBEDDINGS_DIR / "manual_text.npy"
+
+
+@dataclass
+class OverriddenRun(TableRun):
+    """A table run whose every recipe takes ``sets`` (``key=value``: ``table --set`` and
+    ``--precision``) before a row's own overrides (an ablation's ``codesign.t_max``). The overrides are
+    in each recipe's hash, so in every cell's key: a folder's cells made without them are recomputed.
+    A subclass here rather than a field of :class:`TableRun`, whose module is in the cells' code key,
+    so adding it did not turn the committed cells stale."""
+
+    sets: tuple[str, ...] = ()
+
+    def recipe(self, task: str, overrides: tuple[str, ...] = ()) -> Recipe:
+        return load_recipe(task, self.profile, [*self.sets, *overrides])
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:

@@ -24,3 +24,21 @@ def test_the_manual_text_cell_is_keyed_by_the_shipped_file_not_the_encoder(tmp_p
     table5 = paper_tables.table5(TableRun(tmp_path, profile="standard"))
     manual = next(r for r in table5.rows if r.label == "MT")
     assert manual.key("crawling")["condition"] == condition_hash(np.load(MANUAL_TEXT_EMBEDDING))
+
+
+def test_an_overridden_run_takes_its_sets_before_a_rows_own_overrides(tmp_path):
+    run = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=("prior.precision=fp32", "codesign.t_max=300"))
+    assert run.recipe("hurdling").prior.precision == "fp32"  # the shipped recipe says bf16
+    assert run.recipe("hurdling").codesign.t_max == 300
+    assert run.recipe("hurdling", ("codesign.t_max=200",)).codesign.t_max == 200  # an ablation's row wins
+
+
+def test_an_overridden_runs_cells_are_keyed_by_its_sets(tmp_path):
+    plain = TableRun(tmp_path, profile="standard")
+    same = paper_tables.OverriddenRun(tmp_path, profile="standard")
+    fp32 = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=("prior.precision=fp32",))
+    for key in ("key_parts", "optimised_parts", "codesign_parts"):
+        parts = [getattr(run, key)("landing", *(() if key != "key_parts" else (None,))) for run in (plain, same, fp32)]
+        assert parts[0] == parts[1]  # no sets: the committed cells' keys
+        assert parts[2]["recipe"] != parts[0]["recipe"]
+    assert fp32.embed_opt_key("landing") != plain.embed_opt_key("landing")  # EO's embedding is run afresh
