@@ -21,6 +21,8 @@ from diffusebot_cli.runs.embed_opt import checkpoint_parts, save_state
 from diffusebot_cli.runs.paper_tables import select_rows
 from diffusebot_cli.runs.table import Row, TableSpec, compute_table, write_table
 
+from ..conftest import REPO
+
 
 def spec(calls):
     def row(label, offset):
@@ -428,3 +430,13 @@ def test_cli_check_lists_the_cells_a_run_would_compute(run_cli, tmp_path):
     assert lines[-1] == f"0 of {len(lines) - 1} cells would be read from {tmp_path / 't'}, {len(lines) - 1} computed"
     assert all(line.split()[0] == "missing" and "Table 2 / " in line for line in lines[:-1]) and len(lines) > 2
     assert not (tmp_path / "t" / "cells").exists()
+
+
+def test_cli_check_keys_the_cells_by_the_runs_overrides(run_cli):
+    # Table 5's three committed cells: read as they are, stale under another prior.precision
+    common = ("--seed", "0", "table", "--check", "--profile", "standard", "--tables", "5", "-o", REPO / "results" / "standard")
+    assert run_cli(*common).stdout.splitlines()[-1].startswith("3 of 3 cells would be read")
+    proc = run_cli(*common, "--set", "prior.precision=fp32")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1].startswith("0 of 3 cells would be read")
+    assert all(line.split()[0] == "stale" and "recipe" in line for line in proc.stdout.splitlines()[:-1])
