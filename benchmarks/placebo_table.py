@@ -2,6 +2,7 @@
 differences of the rows named by ``--pair``, seed by seed (Table 1's rows drawn on one machine).
 
 Usage: python benchmarks/placebo_table.py --arm TASK:ROW=FILE:MODE [--arm ...] --pair "A - B" [--pair ...] [-o out.md]
+       python benchmarks/placebo_table.py @ARGS_FILE [-o out.md]   (the arguments, one a line)
 
 An arm is one mode of one placebo file (``none``, ``null``, ``true``, ...), named ROW for TASK. The
 arms of a task must share its placebo files' task, profile, seed and n (the same x_T per seed),
@@ -67,7 +68,7 @@ def markdown(arms: dict[str, dict[str, list[float]]], pairs: list[tuple[str, str
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0], fromfile_prefix_chars="@")
     parser.add_argument("--arm", action="append", default=[], required=True, help="TASK:ROW=FILE:MODE")
     parser.add_argument("--pair", action="append", default=[], help='"A - B": two rows')
     parser.add_argument("-o", "--output", type=Path)

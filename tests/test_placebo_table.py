@@ -41,3 +41,11 @@ def test_an_arm_of_other_seeds_or_another_task_is_refused(tmp_path):
         placebo_table.load_arms([f"crawling:EO={c}:none"])
     with pytest.raises(SystemExit, match="no mode"):
         placebo_table.load_arms([f"crawling:EO={a}:true"])
+
+
+def test_arguments_read_from_a_file_one_a_line(tmp_path, capsys):
+    a = _file(tmp_path / "a.json", "crawling", {"null": [0.1] * 8, "none": [0.2] * 8})
+    args = tmp_path / "t.args"
+    args.write_text(f"--arm\ncrawling:no optimisation={a}:null\n--arm\ncrawling:EO={a}:none\n--pair\nEO - no optimisation\n")
+    placebo_table.main([f"@{args}"])
+    assert "| EO - no optimisation | **+0.1000 [" in capsys.readouterr().out
