@@ -68,7 +68,7 @@ def main() -> None:
             start = time.perf_counter()
             if mode in ("none", "null"):
                 run = OverriddenRun(Path(tmp), profile=args.profile, n=args.n, seed=args.seed, workers=args.workers,
-                                     sets=tuple(args.sets))
+                                    sets=tuple(args.sets))
                 scores[mode] = run.sample_scores(args.task, cond if mode == "none" else None)
                 steps = []
             elif table is not None and mode == "true":

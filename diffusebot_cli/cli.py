@@ -525,9 +525,8 @@ def table_command(
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     overrides = tuple(precision_overrides(sets, precision))
-    for task in task_list or TASKS:
-        # an unknown task or a bad --set stops here, before hours of work
-        sampling = load_recipe(task, profile, overrides).prior.precision
+    # an unknown task or a bad --set stops here, before hours of work
+    recipes = [load_recipe(task, profile, overrides) for task in task_list or TASKS]
     check_output(output, "-o", folder=True)
     table_list = tuple(t.strip() for t in tables.split(",") if t.strip())
     row_list = tuple(r.strip() for r in rows.split(",") if r.strip())
@@ -540,7 +539,7 @@ def table_command(
         reused = sum(c.read for c in checks)
         typer.echo(f"{reused} of {len(checks)} cells would be read from {output}, {len(checks) - reused} computed")
         return
-    _note_bf16(sampling)
+    _note_bf16(recipes[0].prior.precision)
     run = OverriddenRun(output, **settings, workers=workers, ray_address=fan_out(ray_address, ray, workers))
     written = run_tables(run, table_list, task_list, row_list)
     for name, paths in written.items():

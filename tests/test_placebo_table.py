@@ -28,7 +28,9 @@ def test_rows_pair_seed_by_seed_within_a_task(tmp_path):
     lines = text.splitlines()
     assert lines[2] == "| none | 0.4500 ± 0.2449 (8) |"
     assert lines[-2].startswith("| EO - none | **+0.0450 [+0.0245, +0.0655] p 0.0013 / 0.0078, 8 of 8** |")
-    assert lines[-1].startswith("| EO + CD - EO | ") and "0.0000 [-0.1687, +0.1687] p 1 / 0.98" in lines[-1] and lines[-1].endswith(", 4 of 8 |")  # not bold
+    last = lines[-1]
+    assert last.startswith("| EO + CD - EO | ") and "0.0000 [-0.1687, +0.1687] p 1 / 0.98" in last  # level: not bold
+    assert last.endswith(", 4 of 8 |")
 
 
 def test_an_arm_of_other_seeds_or_another_task_is_refused(tmp_path):

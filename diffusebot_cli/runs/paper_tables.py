@@ -3,6 +3,8 @@ table holds and which of its rows the paper orders.
 
 Only the layout lives here; every row comes from :class:`~diffusebot_cli.runs.cells.TableRun`,
 which computes the scores and keys the cells, so this module is not part of the cells' code key.
+:class:`OverriddenRun` adds ``table --set`` to every recipe: it reaches a cell only through the
+recipe, whose hash is in the cell's key.
 """
 
 from __future__ import annotations
