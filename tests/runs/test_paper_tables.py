@@ -42,3 +42,6 @@ def test_an_overridden_runs_cells_are_keyed_by_its_sets(tmp_path):
         assert parts[0] == parts[1]  # no sets: the committed cells' keys
         assert parts[2]["recipe"] != parts[0]["recipe"]
     assert fp32.embed_opt_key("landing") != plain.embed_opt_key("landing")  # EO's embedding is run afresh
+    # the recipe's own value (--precision auto where bfloat16 is native): the committed cells' keys
+    bf16 = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=("prior.precision=bf16",))
+    assert bf16.key_parts("landing", None) == plain.key_parts("landing", None)
