@@ -5,8 +5,8 @@ Usage: python benchmarks/placebo_table.py --arm TASK:ROW=FILE:MODE [--arm ...] -
        python benchmarks/placebo_table.py @ARGS_FILE [-o out.md]   (the arguments, one a line)
 
 An arm is one mode of one placebo file (``none``, ``null``, ``true``, ...), named ROW for TASK. The
-arms of a task must share its placebo files' task, profile, seed and n (the same x_T per seed),
-so their differences pair. Rows and tasks appear in the order of their first ``--arm``; a task
+arms of a task must share what ``pair_placebo_arms.py`` checks (task, profile, seed, n, table
+folder: the same x_T per seed), so their differences pair. Rows and tasks appear in the order of their first ``--arm``; a task
 without one of a pair's rows says so. Differences: mean [95% t interval], the t-test's and
 Wilcoxon's p, and the seeds where A is ahead; bold where both p < 0.05.
 """
@@ -16,10 +16,9 @@ import json
 from pathlib import Path
 
 import numpy as np
+from pair_placebo_arms import SAME
 
 from diffusebot_cli.design.stats import paired
-
-SAME = ("task", "profile", "seed", "n")
 
 
 def load_arms(specs: list[str]) -> dict[str, dict[str, list[float]]]:

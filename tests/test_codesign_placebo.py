@@ -1,6 +1,7 @@
 """benchmarks/codesign_placebo.py: the ``null`` mode draws the null condition's samples, ``none`` the embedding's."""
 
 import importlib.util
+import json
 
 from .conftest import REPO
 
@@ -23,6 +24,5 @@ def test_null_mode_samples_the_null_condition_and_none_the_embedding(tmp_path, m
     codesign_placebo.main()
     assert seen["null"] is None and seen["none"].shape == (codesign_placebo.np.load(
         codesign_placebo.task_embedding_path("crawling")).shape)
-    import json
     pairs = json.loads(out.read_text())["pairs"]
     assert abs(pairs["none - null"]["mean_diff"] + 0.1) < 1e-12  # none's scores are null's minus 0.1

@@ -2,11 +2,13 @@
 
 import importlib.util
 import json
+import sys
 
 import pytest
 
 from .conftest import REPO
 
+sys.path.insert(0, str(REPO / "benchmarks"))  # it imports pair_placebo_arms, its sibling
 _spec = importlib.util.spec_from_file_location("placebo_table", REPO / "benchmarks" / "placebo_table.py")
 placebo_table = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(placebo_table)

@@ -37,8 +37,10 @@ def test_an_overridden_runs_cells_are_keyed_by_its_sets(tmp_path):
     plain = TableRun(tmp_path, profile="standard")
     same = paper_tables.OverriddenRun(tmp_path, profile="standard")
     fp32 = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=("prior.precision=fp32",))
-    for key in ("key_parts", "optimised_parts", "codesign_parts"):
-        parts = [getattr(run, key)("landing", *(() if key != "key_parts" else (None,))) for run in (plain, same, fp32)]
+    keys = (lambda run: run.key_parts("landing", None), lambda run: run.optimised_parts("landing"),
+            lambda run: run.codesign_parts("landing"))
+    for key in keys:
+        parts = [key(run) for run in (plain, same, fp32)]
         assert parts[0] == parts[1]  # no sets: the committed cells' keys
         assert parts[2]["recipe"] != parts[0]["recipe"]
     assert fp32.embed_opt_key("landing") != plain.embed_opt_key("landing")  # EO's embedding is run afresh
