@@ -34,7 +34,7 @@ from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.cells import TableRun
 from diffusebot_cli.runs.codesign import codesign_for_task
-from diffusebot_cli.runs.paper_tables import OverriddenRun
+from diffusebot_cli.runs.paper_tables import OverriddenRun, task_sets
 
 
 def main() -> None:
@@ -55,7 +55,7 @@ def main() -> None:
     # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
     torch.set_num_threads(1)
 
-    recipe = load_recipe(args.task, args.profile, args.sets)
+    recipe = load_recipe(args.task, args.profile, task_sets(args.sets, args.task))
     table = None
     if args.table_folder:
         table = TableRun(args.table_folder, profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
@@ -72,7 +72,7 @@ def main() -> None:
                 scores[mode] = run.sample_scores(args.task, cond if mode == "none" else None)
                 steps = []
             elif table is not None and mode == "true":
-                scores[mode] = table.codesign_scores(args.task, overrides=tuple(args.sets))
+                scores[mode] = table.codesign_scores(args.task, overrides=tuple(task_sets(args.sets, args.task)))
                 steps = []  # the table's cache keeps the scores, not the steps' terms
             else:
                 _, outcomes = codesign_for_task(recipe, Path(tmp) / f"{mode}.h5", cond=cond, n=args.n,

@@ -514,19 +514,20 @@ def table_command(
         "--check", help="only say which cells the folder holds for these settings and which a run would compute "
         "(stale: cached from other content, and what differs); computes and writes nothing")] = False,
     sets: Annotated[list[str] | None, typer.Option(
-        "--set", help="override a key of every task's recipe, e.g. --set codesign.sigma_scale=1.0 (part of each "
-        "cell's key: cells made without it are recomputed, so give such a run its own -o)")] = None,
+        "--set", help="override a key of every task's recipe, e.g. --set codesign.sigma_scale=1.0, or of one "
+        "task's, e.g. --set balancing:prior.guidance_scale=1.0 (part of each cell's key: cells made without it "
+        "are recomputed, so give such a run its own -o)")] = None,
     precision: PrecisionOpt = None,
 ) -> None:
     """Measure the paper's Tables 1, 2 and 5 and the co-design ablations; write them as Markdown, CSV and PNG."""
     from diffusebot_cli.recipes import TASKS, load_recipe
     from diffusebot_cli.runs.evaluate import fan_out
-    from diffusebot_cli.runs.paper_tables import OverriddenRun, check_tables, run_tables
+    from diffusebot_cli.runs.paper_tables import OverriddenRun, check_tables, run_tables, task_sets
 
     task_list = tuple(t.strip().replace("-", "_") for t in tasks.split(",") if t.strip())
     overrides = tuple(precision_overrides(sets, precision))
-    # an unknown task or a bad --set stops here, before hours of work
-    recipes = [load_recipe(task, profile, overrides) for task in task_list or TASKS]
+    # an unknown task or a bad --set (of any task's) stops here, before hours of work
+    recipes = [load_recipe(task, profile, task_sets(overrides, task)) for task in dict.fromkeys((*task_list, *TASKS))]
     check_output(output, "-o", folder=True)
     table_list = tuple(t.strip() for t in tables.split(",") if t.strip())
     row_list = tuple(r.strip() for r in rows.split(",") if r.strip())

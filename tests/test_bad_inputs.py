@@ -183,6 +183,9 @@ CASES: list[tuple[tuple[str, ...], str]] = [
     (("table", "-o", "afile"), "is a file, not a folder"),
     (("table", "--tasks", "banana", "-o", "t"), "banana"),
     (("table", "--set", "codesign.banana=1", "-o", "t"), "banana"),
+    (("table", "--set", "swimming:codesign.t_max=200", "-o", "t"), "'swimming' is not a task"),
+    # a task's own set is checked even when the run leaves that task out
+    (("table", "--tasks", "crawling", "--set", "balancing:prior.guidance_scale=x", "-o", "t"), "prior.guidance_scale"),
     (("table", "--precision", "fp16", "-o", "t"), "--precision"),
     # usage errors
     (("--seed", "abc", "info"), "--seed"),

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from diffusebot_cli.design.baselines import METHODS as BASELINES
+from diffusebot_cli.errors import RecipeError
 from diffusebot_cli.prior.generate import EMBEDDINGS_DIR
 from diffusebot_cli.recipes import TASKS, Recipe, load_recipe
 from diffusebot_cli.runs.cells import TableRun
@@ -28,18 +29,32 @@ MANUAL_TEXT = "a legged animal or object that can crawl or run fast"
 MANUAL_TEXT_EMBEDDING = EMBEDDINGS_DIR / "manual_text.npy"
 
 
+def task_sets(sets: tuple[str, ...] | list[str], task: str) -> list[str]:
+    """The ``sets`` that reach ``task``'s recipe: ``key=value`` reaches every task, ``TASK:key=value``
+    only ``TASK`` (a colon after the ``=`` belongs to the value). Raises RecipeError on an unknown task."""
+    reached = []
+    for item in sets:
+        key, eq, value = item.partition("=")
+        target, colon, key = key.rpartition(":")
+        if colon and target.replace("-", "_") not in TASKS:
+            raise RecipeError(f"--set {item}: '{target}' is not a task (one of {', '.join(TASKS)})")
+        if not colon or target.replace("-", "_") == task:
+            reached.append(key + eq + value)
+    return reached
+
+
 @dataclass
 class OverriddenRun(TableRun):
-    """A table run whose every recipe takes ``sets`` (``key=value``: ``table --set`` and
-    ``--precision``) before a row's own overrides (an ablation's ``codesign.t_max``). The overrides are
-    in each recipe's hash, so in every cell's key: a folder's cells made without them are recomputed.
-    A subclass here rather than a field of :class:`TableRun`, whose module is in the cells' code key,
-    so adding it did not turn the committed cells stale."""
+    """A table run whose recipes take ``sets`` (``key=value`` for every task, ``TASK:key=value`` for one:
+    ``table --set`` and ``--precision``) before a row's own overrides (an ablation's ``codesign.t_max``).
+    The overrides are in each recipe's hash, so in every cell's key: a folder's cells made without them
+    are recomputed. A subclass here rather than a field of :class:`TableRun`, whose module is in the
+    cells' code key, so adding it did not turn the committed cells stale."""
 
     sets: tuple[str, ...] = ()
 
     def recipe(self, task: str, overrides: tuple[str, ...] = ()) -> Recipe:
-        return load_recipe(task, self.profile, [*self.sets, *overrides])
+        return load_recipe(task, self.profile, [*task_sets(self.sets, task), *overrides])
 
 
 def table1(run: TableRun, tasks: tuple[str, ...]) -> TableSpec:

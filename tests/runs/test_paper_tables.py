@@ -33,6 +33,21 @@ def test_an_overridden_run_takes_its_sets_before_a_rows_own_overrides(tmp_path):
     assert run.recipe("hurdling", ("codesign.t_max=200",)).codesign.t_max == 200  # an ablation's row wins
 
 
+def test_a_tasks_own_set_reaches_that_task_alone(tmp_path):
+    sets = ("codesign.t_max=300", "balancing:prior.guidance_scale=1.0", "prior.weights=C:/prior.safetensors")
+    assert paper_tables.task_sets(sets, "balancing") == [
+        "codesign.t_max=300", "prior.guidance_scale=1.0", "prior.weights=C:/prior.safetensors"]
+    assert paper_tables.task_sets(sets, "crawling") == ["codesign.t_max=300", "prior.weights=C:/prior.safetensors"]
+    run = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=sets[:2])
+    assert run.recipe("balancing").prior.guidance_scale == 1.0
+    assert run.recipe("crawling").prior.guidance_scale == 3.0
+    assert run.recipe("crawling").codesign.t_max == run.recipe("balancing").codesign.t_max == 300
+    # the other tasks' cells keep the keys of a run without the task's set
+    alone = paper_tables.OverriddenRun(tmp_path, profile="standard", sets=sets[:1])
+    assert run.key_parts("crawling", None) == alone.key_parts("crawling", None)
+    assert run.key_parts("balancing", None) != alone.key_parts("balancing", None)
+
+
 def test_an_overridden_runs_cells_are_keyed_by_its_sets(tmp_path):
     plain = TableRun(tmp_path, profile="standard")
     same = paper_tables.OverriddenRun(tmp_path, profile="standard")
