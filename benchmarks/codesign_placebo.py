@@ -13,6 +13,8 @@ modes, the paired mean difference with a 95% t interval, the paired t-test's and
 signed-rank test's p-values, and the mean RMS of Eq. 6's two terms and Eq. 7's relative controller
 change per co-design step. The JSON keeps the per-seed scores.
 
+With ``--embedding`` the condition is that file's (an embed-opt artifact ``.h5`` or a ``.npy``), e.g. a
+``diffusebot table`` run's own EO embedding, ``<folder>/embed-opt/<task>-embedding/embedding.h5``.
 With ``--table-folder`` the condition is that ``diffusebot table`` run's own EO embedding and the
 true mode's scores are its EO + CD samples (Table 1's row, read from the folder's keyed cache, or
 computed there when missing or made from other content), so the other modes pair with the table's
@@ -28,6 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.codesign import GRADIENTS
 from diffusebot_cli.design.stats import describe, paired
 from diffusebot_cli.prior.generate import task_embedding_path
@@ -49,8 +52,12 @@ def main() -> None:
                         help="modes to run: gradient modes of true,flipped,random; none (no co-design); null (the null condition)")
     parser.add_argument("--table-folder", type=Path,
                         help="a `diffusebot table` run folder: its EO embedding, and its EO + CD scores as the true mode")
+    parser.add_argument("--embedding", type=Path,
+                        help="the condition: an embed-opt artifact (.h5) or a .npy, instead of the shipped embedding")
     parser.add_argument("-o", "--output", type=Path)
     args = parser.parse_args()
+    if args.embedding and args.table_folder:
+        parser.error("--embedding and --table-folder each name the condition: give one")
     # this process samples batch-of-one while workers simulate: a second torch thread only spins
     # (18 CPU s per sample on two threads against 2.9 s on one, cli._fan_out)
     torch.set_num_threads(1)
@@ -60,8 +67,10 @@ def main() -> None:
     if args.table_folder:
         table = TableRun(args.table_folder, profile=args.profile, n=args.n, seed=args.seed, workers=args.workers)
         cond = table.optimised(args.task)
+    elif args.embedding and args.embedding.suffix == ".h5":
+        cond = read_artifact(args.embedding, "embedding").data["embedding"]
     else:
-        cond = np.load(task_embedding_path(args.task))
+        cond = np.load(args.embedding or task_embedding_path(args.task))
     scores, wall, terms = {}, {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for mode in args.modes.split(","):
@@ -90,7 +99,8 @@ def main() -> None:
                                   ("random", "none"), ("none", "null"), ("true", "null"))
                      if a in scores and b in scores}
             result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
-                      "table_folder": str(args.table_folder or ""), "scores": scores, "wall_s": wall, "terms": terms,
+                      "table_folder": str(args.table_folder or ""),
+                      "embedding": str(args.embedding or ""), "scores": scores, "wall_s": wall, "terms": terms,
                       "pairs": pairs}
             if args.output:  # after every mode, so a run stopped part-way keeps what it measured
                 args.output.write_text(json.dumps(result, indent=1))
