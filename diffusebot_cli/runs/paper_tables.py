@@ -36,9 +36,10 @@ def task_sets(sets: tuple[str, ...] | list[str], task: str) -> list[str]:
     for item in sets:
         key, eq, value = item.partition("=")
         target, colon, key = key.rpartition(":")
-        if colon and target.replace("-", "_") not in TASKS:
+        target = target.replace("-", "_")
+        if colon and target not in TASKS:
             raise RecipeError(f"--set {item}: '{target}' is not a task (one of {', '.join(TASKS)})")
-        if not colon or target.replace("-", "_") == task:
+        if not colon or target == task:
             reached.append(key + eq + value)
     return reached
 
