@@ -3,12 +3,16 @@
 Progress and status go to stderr so that stdout stays clean for data (``inspect --json``, tables).
 Progress bars and step announcements (:func:`step`) are drawn only on a terminal; status lines
 (:func:`status`: what was written, the best score) also go to a redirected stderr, so a run logged
-to a file keeps its results. ``--quiet`` silences all three; errors are always printed.
+to a file keeps its results, and so does the main process's outermost bar, as a plain line at most
+every :data:`LINE_INTERVAL_S` seconds (a table run logged for a week shows which cell it is on).
+``--quiet`` silences all of them; errors are always printed.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import sys
+import time
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from typing import TypeVar
@@ -19,6 +23,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 T = TypeVar("T")
 
 _state = {"quiet": False}
+# a redirected run's progress line comes at most this often (a bar shorter than this prints none)
+LINE_INTERVAL_S = 10.0
 err_console = Console(stderr=True, highlight=False)
 out_console = Console(highlight=False)
 
@@ -67,7 +73,40 @@ class _Bar:
             self._progress.update(self._task, description=description, **fields)
 
 
-_live: list[Progress] = []  # the one Rich live display; nested bars become extra rows of it
+class _LineBar(_Bar):
+    """The outermost bar of a run whose stderr is not a terminal: a plain line (description, steps
+    done of total, elapsed time) after a step when ``LINE_INTERVAL_S`` has passed since the last
+    line, and a last one at the end if a line was printed and the run moved since."""
+
+    def __init__(self, description: str, total: float | None):
+        super().__init__(None, None)
+        self.description, self.total, self.done = description, total, 0.0
+        self.start = self.last = time.monotonic()
+        self.printed: float | None = None  # ``done`` at the last line printed
+
+    def advance(self, n: float = 1) -> None:
+        self.done += n
+        if time.monotonic() - self.last >= LINE_INTERVAL_S:
+            self.line()
+
+    def update(self, description: str | None = None, **fields: object) -> None:
+        if description is not None:
+            self.description = description
+        if "total" in fields:
+            self.total = fields["total"]  # type: ignore[assignment]
+
+    def line(self) -> None:
+        self.last, self.printed = time.monotonic(), self.done
+        of = f"/{self.total:g}" if self.total is not None else ""
+        minutes, seconds = divmod(int(self.last - self.start), 60)
+        status(f"{self.description}: {self.done:g}{of} done, {minutes}:{seconds:02d} elapsed")
+
+    def close(self) -> None:
+        if self.printed is not None and self.printed != self.done:
+            self.line()
+
+
+_live: list[Progress | _LineBar] = []  # the one Rich live display; nested bars become extra rows of it
 
 
 @contextmanager
@@ -79,8 +118,21 @@ def progress(description: str, total: float | None) -> Iterator[_Bar]:
     description : shown left of the bar; ``_Bar.update(description=...)`` changes it (e.g. a live score).
     total : number of steps, or None for an open-ended spinner.
     """
-    if is_quiet():
+    if _state["quiet"] or (_live and isinstance(_live[-1], _LineBar)):
         yield _Bar(None, None)
+        return
+    if not err_console.is_terminal:
+        if multiprocessing.parent_process() is not None:
+            # a worker's bars (one sample's co-design, say) would interleave with the run's own lines
+            yield _Bar(None, None)
+            return
+        line_bar = _LineBar(description, total)
+        _live.append(line_bar)
+        try:
+            yield line_bar
+        finally:
+            _live.pop()
+        line_bar.close()  # not after an error: its line stays the last
         return
     if _live:
         outer = _live[-1]
