@@ -3,8 +3,8 @@
 Progress and status go to stderr so that stdout stays clean for data (``inspect --json``, tables).
 Progress bars and step announcements (:func:`step`) are drawn only on a terminal; status lines
 (:func:`status`: what was written, the best score) also go to a redirected stderr, so a run logged
-to a file keeps its results, and so does the main process's outermost bar, as a plain line at most
-every :data:`LINE_INTERVAL_S` seconds (a table run logged for a week shows which cell it is on).
+to a file keeps its results, and so do the main process's bars, as a plain line at most every
+:data:`LINE_INTERVAL_S` seconds (a table run logged for a week shows which cell it is on, and how far).
 ``--quiet`` silences all of them; errors are always printed.
 """
 
@@ -23,8 +23,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 T = TypeVar("T")
 
 _state = {"quiet": False}
-# a redirected run's progress line comes at most this often (a bar shorter than this prints none)
-LINE_INTERVAL_S = 10.0
+# a redirected run's progress line comes at most this often (a run shorter than this prints none)
+LINE_INTERVAL_S = 30.0
 err_console = Console(stderr=True, highlight=False)
 out_console = Console(highlight=False)
 
@@ -74,20 +74,22 @@ class _Bar:
 
 
 class _LineBar(_Bar):
-    """The outermost bar of a run whose stderr is not a terminal: a plain line (description, steps
-    done of total, elapsed time) after a step when ``LINE_INTERVAL_S`` has passed since the last
-    line, and a last one at the end if a line was printed and the run moved since."""
+    """A bar of a run whose stderr is not a terminal. After a step of any open bar, when
+    ``LINE_INTERVAL_S`` has passed since the last line, one plain line names every open bar, outermost
+    first, with its steps done ("Table 1: EO / hurdling 1/3 > embed-opt hurdling 2/6, 12:01 elapsed");
+    the outermost bar adds a last line at its end if it printed one and moved since."""
 
     def __init__(self, description: str, total: float | None):
         super().__init__(None, None)
         self.description, self.total, self.done = description, total, 0.0
-        self.start = self.last = time.monotonic()
-        self.printed: float | None = None  # ``done`` at the last line printed
+        self.start = self.last = time.monotonic()  # the outermost bar's: the run's clock
+        self.printed: float | None = None  # the outermost bar's ``done`` at the last line
 
     def advance(self, n: float = 1) -> None:
         self.done += n
-        if time.monotonic() - self.last >= LINE_INTERVAL_S:
-            self.line()
+        outer = _live[0]
+        if isinstance(outer, _LineBar) and time.monotonic() - outer.last >= LINE_INTERVAL_S:
+            outer.line(" > ".join(bar.state() for bar in _live if isinstance(bar, _LineBar)))
 
     def update(self, description: str | None = None, **fields: object) -> None:
         if description is not None:
@@ -95,15 +97,17 @@ class _LineBar(_Bar):
         if "total" in fields:
             self.total = fields["total"]  # type: ignore[assignment]
 
-    def line(self) -> None:
+    def state(self) -> str:
+        return f"{self.description} {self.done:g}" + (f"/{self.total:g}" if self.total is not None else "")
+
+    def line(self, text: str) -> None:
         self.last, self.printed = time.monotonic(), self.done
-        of = f"/{self.total:g}" if self.total is not None else ""
         minutes, seconds = divmod(int(self.last - self.start), 60)
-        status(f"{self.description}: {self.done:g}{of} done, {minutes}:{seconds:02d} elapsed")
+        status(f"{text}, {minutes}:{seconds:02d} elapsed")
 
     def close(self) -> None:
         if self.printed is not None and self.printed != self.done:
-            self.line()
+            self.line(self.state())
 
 
 _live: list[Progress | _LineBar] = []  # the one Rich live display; nested bars become extra rows of it
@@ -118,7 +122,7 @@ def progress(description: str, total: float | None) -> Iterator[_Bar]:
     description : shown left of the bar; ``_Bar.update(description=...)`` changes it (e.g. a live score).
     total : number of steps, or None for an open-ended spinner.
     """
-    if _state["quiet"] or (_live and isinstance(_live[-1], _LineBar)):
+    if _state["quiet"]:
         yield _Bar(None, None)
         return
     if not err_console.is_terminal:
@@ -132,7 +136,8 @@ def progress(description: str, total: float | None) -> Iterator[_Bar]:
             yield line_bar
         finally:
             _live.pop()
-        line_bar.close()  # not after an error: its line stays the last
+        if not _live:
+            line_bar.close()  # not after an error: its line stays the last
         return
     if _live:
         outer = _live[-1]

@@ -20,35 +20,39 @@ def clock(monkeypatch):
     return fake
 
 
-def test_a_redirected_run_logs_its_outermost_bar_at_most_every_interval(clock, capsys):
-    with console.progress("Table 1", 4) as bar:
-        for i in range(4):
+def test_a_redirected_run_logs_its_open_bars_at_most_every_interval(clock, capsys):
+    with console.progress("Table 1", 3) as bar:
+        for i in range(3):
             bar.update(description=f"Table 1: cell {i}")
-            with console.progress("inner", 20) as inner:  # nested bars stay silent
+            with console.progress("scoring", 20) as inner:
                 for _ in range(20):
-                    clock.now += 1.0
+                    clock.now += 2.0
                     inner.advance()
             bar.advance()
     lines = capsys.readouterr().err.strip().splitlines()
-    # 20 s a step, so a line after every step; the elapsed time is the clock's
-    assert lines == ["Table 1: cell 0: 1/4 done, 0:20 elapsed", "Table 1: cell 1: 2/4 done, 0:40 elapsed",
-                     "Table 1: cell 2: 3/4 done, 1:00 elapsed", "Table 1: cell 3: 4/4 done, 1:20 elapsed"]
+    # one line every 30 s of the run's clock, naming the open bars outermost first; the last at the end
+    assert lines == ["Table 1: cell 0 0/3 > scoring 15/20, 0:30 elapsed",
+                     "Table 1: cell 1 1/3 > scoring 10/20, 1:00 elapsed",
+                     "Table 1: cell 2 2/3 > scoring 5/20, 1:30 elapsed",
+                     "Table 1: cell 2 2/3 > scoring 20/20, 2:00 elapsed",
+                     "Table 1: cell 2 3/3, 2:00 elapsed"]
 
 
-def test_fast_steps_are_thinned_and_the_end_is_logged(clock, capsys):
-    with console.progress("sampling", 100) as bar:
-        for _ in range(100):
-            clock.now += 0.5
-            bar.advance()
-    lines = capsys.readouterr().err.strip().splitlines()
-    assert lines[0] == "sampling: 20/100 done, 0:10 elapsed"
-    assert lines[-1] == "sampling: 100/100 done, 0:50 elapsed" and len(lines) == 5
+def test_a_bar_without_a_total_and_a_changed_total(clock, capsys):
+    with console.progress("lattice", None) as bar:
+        clock.now += 31.0
+        bar.advance()
+        bar.update(description="lattice: 12 beams", total=5)
+        clock.now += 31.0
+        bar.advance()
+    assert capsys.readouterr().err.strip().splitlines() == ["lattice 1, 0:31 elapsed",
+                                                            "lattice: 12 beams 2/5, 1:02 elapsed"]
 
 
-def test_a_short_bar_and_a_quiet_run_print_nothing(clock, capsys):
+def test_a_short_run_and_a_quiet_run_print_nothing(clock, capsys):
     with console.progress("quick", 3) as bar:
         for _ in range(3):
-            clock.now += 1.0
+            clock.now += 5.0
             bar.advance()
     console.set_quiet(True)
     try:
@@ -68,7 +72,7 @@ def test_a_bar_left_by_an_error_prints_no_last_line(clock, capsys):
             clock.now += 5.0
             bar.advance()
             raise RuntimeError("bad input")
-    assert capsys.readouterr().err.strip().splitlines() == ["embed-opt: 1/6 done, 0:30 elapsed"]
+    assert capsys.readouterr().err.strip().splitlines() == ["embed-opt 1/6, 0:30 elapsed"]
 
 
 def _three_steps_at_no_interval() -> None:
