@@ -6,7 +6,9 @@ Usage: python benchmarks/placebo_table.py --arm TASK:ROW=FILE:MODE [--arm ...] -
 
 An arm is one mode of one placebo file (``none``, ``null``, ``true``, ...), named ROW for TASK. The
 arms of a task must share what ``pair_placebo_arms.py`` checks (task, profile, seed, n, table
-folder: the same x_T per seed), so their differences pair. Rows and tasks appear in the order of their first ``--arm``; a task
+folder: the same x_T per seed), so their differences pair. A ``diffusebot table`` cell file
+(``<folder>/cells/<table>/<row>/<task>.json``) is an arm too, with MODE ``cell``: it pairs on its
+task, seed and n (x_T of sample i comes from seed + i whatever the recipe). Rows and tasks appear in the order of their first ``--arm``; a task
 without one of a pair's rows says so. Differences: mean [95% t interval], the t-test's and
 Wilcoxon's p, and the seeds where A is ahead; bold where both p < 0.05.
 """
@@ -21,6 +23,17 @@ from pair_placebo_arms import SAME
 from diffusebot_cli.design.stats import paired
 
 
+# what a table cell shares with the arms it pairs with (it records no profile or placebo settings)
+CELL_SAME = ("task", "seed", "n")
+
+
+def _cell_arm(cell: dict, spec: str) -> dict:
+    """A table cell record as a placebo file of one mode, ``cell``."""
+    if not isinstance(cell.get("scores"), list) or "parts" not in cell:
+        raise SystemExit(f"--arm {spec!r}: not a `diffusebot table` cell (no scores list and key parts)")
+    return {"task": cell["task"], "seed": cell["parts"]["seed"], "n": cell["parts"]["n"], "scores": {"cell": cell["scores"]}}
+
+
 def load_arms(specs: list[str]) -> dict[str, dict[str, list[float]]]:
     """``{task: {row: scores}}`` from ``TASK:ROW=FILE:MODE`` specs, checked to pair within a task."""
     arms: dict[str, dict[str, list[float]]] = {}
@@ -33,10 +46,15 @@ def load_arms(specs: list[str]) -> dict[str, dict[str, list[float]]]:
         except ValueError:
             raise SystemExit(f"--arm {spec!r}: expected TASK:ROW=FILE:MODE") from None
         data = json.loads(Path(path).read_text())
+        if mode == "cell":
+            data = _cell_arm(data, spec)
+        elif not isinstance(data.get("scores"), dict):
+            raise SystemExit(f"--arm {spec!r}: {path} is a table cell: its mode is 'cell'")
         if mode not in data["scores"]:
             raise SystemExit(f"--arm {spec!r}: {path} has no mode {mode!r} (it has {', '.join(data['scores'])})")
         first = origin.setdefault(task, data)
-        differ = [k for k in SAME if data.get(k) != first.get(k)]
+        checked = CELL_SAME if "cell" in data["scores"] or "cell" in first["scores"] else SAME
+        differ = [k for k in checked if data.get(k) != first.get(k)]
         if data.get("task") != task or differ:
             raise SystemExit(f"--arm {spec!r}: not {task}'s seeds ({', '.join(differ) or 'task'} differ)")
         arms.setdefault(task, {})[row] = data["scores"][mode]

@@ -53,3 +53,21 @@ def test_arguments_read_from_a_file_one_a_line(tmp_path, capsys):
     args.write_text(f"--arm\ncrawling:no optimisation={a}:null\n--arm\ncrawling:EO={a}:none\n--pair\nEO - no optimisation\n")
     placebo_table.main([f"@{args}"])
     assert "| EO - no optimisation | **+0.1000 [" in capsys.readouterr().out
+
+
+def _cell(path, task, scores, seed=0):
+    path.write_text(json.dumps({"row": "EO", "task": task, "key": "k", "scores": scores,
+                                "parts": {"recipe": "r", "seed": seed, "n": len(scores)}}))
+    return path
+
+
+def test_a_table_cell_pairs_with_placebo_arms_of_its_seeds(tmp_path):
+    placebo = _file(tmp_path / "a.json", "crawling", {"none": [0.1] * 8})
+    cell = _cell(tmp_path / "crawling.json", "crawling", [0.3] * 8)
+    arms = placebo_table.load_arms([f"crawling:EO, shipped={placebo}:none", f"crawling:EO, table={cell}:cell"])
+    assert arms["crawling"]["EO, table"] == [0.3] * 8
+    other_seeds = _cell(tmp_path / "c20.json", "crawling", [0.3] * 8, seed=20)
+    with pytest.raises(SystemExit, match="seed"):
+        placebo_table.load_arms([f"crawling:EO, shipped={placebo}:none", f"crawling:EO, table={other_seeds}:cell"])
+    with pytest.raises(SystemExit, match="is a table cell"):
+        placebo_table.load_arms([f"crawling:EO={cell}:none"])
