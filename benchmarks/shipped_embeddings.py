@@ -1,14 +1,17 @@
 """Re-optimise the shipped task embeddings (``diffusebot_cli/prior/embeddings/<task>.npy``).
 
 Usage: python benchmarks/shipped_embeddings.py [--tasks balancing,...] [--profile standard]
-           [--seed 0] [--workers 2] [--set key=value ...] [--write] [-o results/shipped_embeddings.json]
-           [--plot docs/img/embed_opt_curves.png]
+           [--seed 0] [--workers 2] [--set [TASK:]key=value ...] [--from-folder TABLE_FOLDER] [--write]
+           [-o results/shipped_embeddings.json] [--plot docs/img/embed_opt_curves.png]
 Runs ``embed_opt_for_task`` (Algorithm 1 from the null condition) per task, keeps each run's
 per-epoch history and final c in the JSON, prints the pairwise cosine of the final embeddings and
 draws the per-task curves (each epoch's fresh-sample mean and the top-k mean). ``--write`` copies
 each final c over the shipped file; without it nothing in the package changes. A task already in
 the JSON with the same content key (recipe, seed, weights, condition and scoring code, as an
-embed-opt checkpoint's) is not run again, so a killed run resumes by task.
+embed-opt checkpoint's) is not run again, so a killed run resumes by task. With ``--from-folder`` a
+task whose ``diffusebot table`` run folder holds a finished checkpoint of that content key
+(``<folder>/embed-opt/<task>-embedding/embedding.h5``, Table 1's EO row) takes its c and history
+from it instead of running; a checkpoint of other content, or unfinished, is refused.
 """
 
 import argparse
@@ -24,7 +27,8 @@ from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.runs.embed_opt import checkpoint_parts, embed_opt_for_task
+from diffusebot_cli.runs.paper_tables import task_sets
+from diffusebot_cli.runs.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
 from diffusebot_cli.sim.tasks import TASKS
 
 
@@ -66,6 +70,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--set", dest="sets", action="append", default=[])
+    parser.add_argument("--from-folder", type=Path, help="a `diffusebot table` run folder: its EO checkpoints, not new runs")
     parser.add_argument("--write", action="store_true", help="copy each final c over the shipped embedding")
     parser.add_argument("-o", "--output", type=Path, required=True)
     parser.add_argument("--plot", type=Path)
@@ -78,21 +83,29 @@ def main() -> None:
         result = {**settings, "tasks": {}}
     with tempfile.TemporaryDirectory() as tmp:
         for task in args.tasks.split(","):
-            recipe = load_recipe(task, args.profile, args.sets)
+            recipe = load_recipe(task, args.profile, task_sets(args.sets, task))
             # the embed-opt checkpoint's own content key: recipe, seed, weights, condition, scoring code
             key = checkpoint_parts(recipe, seed=args.seed, weights_sha256=weights_hash(recipe.prior.weights or None),
                                    prompt_embedding=None)
             if result["tasks"].get(task, {}).get("key") != key:
                 start = time.perf_counter()
-                out = Path(tmp) / task / "embedding.h5"
-                state = embed_opt_for_task(recipe, out, seed=args.seed, workers=args.workers)
+                if args.from_folder:
+                    out = args.from_folder / "embed-opt" / f"{task}-embedding" / "embedding.h5"
+                    stale = checkpoint_mismatch(out, key) if out.exists() else "no checkpoint"
+                    state = None if stale else load_state(out, recipe, mode="embedding")[0]
+                    if stale or state.epochs_done < recipe.embed_opt.epochs:
+                        raise SystemExit(f"{out}: {stale or 'unfinished'}; not this recipe's finished run")
+                else:
+                    out = Path(tmp) / task / "embedding.h5"
+                    state = embed_opt_for_task(recipe, out, seed=args.seed, workers=args.workers)
                 c = read_artifact(out, "embedding").data["embedding"]
                 result["tasks"][task] = {
                     "key": key,
                     "history": state.history,
                     "embedding": [float(v) for v in c],
                     "norm": float(np.linalg.norm(c)),
-                    "wall_s": time.perf_counter() - start,
+                    # a folder's run: the epochs' own wall time, as recorded
+                    "wall_s": float(sum(state.history["wall_s"])) if args.from_folder else time.perf_counter() - start,
                 }
                 args.output.write_text(json.dumps(result, indent=1))
             h = result["tasks"][task]["history"]
