@@ -17,6 +17,8 @@ class Clock:
 def clock(monkeypatch):
     fake = Clock()
     monkeypatch.setattr(console.time, "monotonic", fake)
+    # an in-process CLI test run with --quiet leaves the process quiet
+    monkeypatch.setitem(console._state, "quiet", False)
     return fake
 
 
@@ -91,6 +93,7 @@ def test_lines_come_from_the_main_process_only(monkeypatch, capfd):
     child.start()
     child.join(60)
     assert child.exitcode == 0 and capfd.readouterr().err == ""
+    monkeypatch.setitem(console._state, "quiet", False)
     monkeypatch.setattr(console, "LINE_INTERVAL_S", 0.0)
     _three_steps_at_no_interval()
     assert len(capfd.readouterr().err.strip().splitlines()) == 3
