@@ -8,8 +8,8 @@ An arm is one mode of one placebo file (``none``, ``null``, ``true``, ...), name
 arms of a task must share what ``pair_placebo_arms.py`` checks (task, profile, seed, n, table
 folder: the same x_T per seed), so their differences pair. A ``diffusebot table`` cell file
 (``<folder>/cells/<table>/<row>/<task>.json``) is an arm too, with MODE ``cell``: it pairs on its
-task, seed and n (x_T of sample i comes from seed + i whatever the recipe). Rows and tasks appear in the order of their first ``--arm``; a task
-without one of a pair's rows says so. Differences: mean [95% t interval], the t-test's and
+task, seed and n (x_T of sample i comes from seed + i whatever the recipe). Rows and tasks appear
+in the order of their first ``--arm``; a task without one of a pair's rows says so. Differences: mean [95% t interval], the t-test's and
 Wilcoxon's p, and the seeds where A is ahead; bold where both p < 0.05.
 """
 

@@ -27,8 +27,8 @@ from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
-from diffusebot_cli.runs.paper_tables import task_sets
 from diffusebot_cli.runs.embed_opt import checkpoint_mismatch, checkpoint_parts, embed_opt_for_task, load_state
+from diffusebot_cli.runs.paper_tables import task_sets
 from diffusebot_cli.sim.tasks import TASKS
 
 

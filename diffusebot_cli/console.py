@@ -35,7 +35,8 @@ def set_quiet(quiet: bool) -> None:
 
 
 def is_quiet() -> bool:
-    """True when progress bars are suppressed: under ``--quiet`` or when stderr is not a terminal."""
+    """True when Rich bars and step announcements are not drawn: under ``--quiet`` or when stderr is
+    not a terminal (a redirected run's bars become lines, :class:`_LineBar`)."""
     return _state["quiet"] or not err_console.is_terminal
 
 
