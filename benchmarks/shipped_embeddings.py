@@ -23,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.cache_key import weights_hash
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
@@ -98,7 +97,7 @@ def main() -> None:
                 else:
                     out = Path(tmp) / task / "embedding.h5"
                     state = embed_opt_for_task(recipe, out, seed=args.seed, workers=args.workers)
-                c = read_artifact(out, "embedding").data["embedding"]
+                c = state.embedding.astype(np.float32)  # what the checkpoint holds (save_state)
                 result["tasks"][task] = {
                     "key": key,
                     "history": state.history,
