@@ -1,0 +1,118 @@
+"""How many paired seeds Table 1's orderings need: per task and ordering, the paired t-test's power
+at the cells' own n, and the n at which it reaches 80%, both at the observed mean difference and
+spread of the paired differences.
+
+    python benchmarks/table_power.py --folder results/standard_amd/paired_window \
+        -o results/standard_amd/paired_window/power.md
+
+The cells are ``<folder>/cells/table_1/<row>/<task>.json`` (rows ``none``, ``eo``, ``eo_cd``).
+``--pool "TASK:ORDERING=FILE:A-B"`` adds the differences of a ``codesign_placebo.py`` file's modes A
+and B (the same recipe, embedding and code as the cells, on other seeds) for the seeds the cells do
+not hold, e.g. ``"landing:EO + CD - EO=<folder>/levers/landing_base_seeds20_39.json:true-none"``. The
+power is the two-sided paired t-test's at alpha 0.05 under the noncentral t with noncentrality
+mean / (sd / sqrt(n)), taking the observed mean and sd as the truth: a plug-in estimate, as noisy as
+the mean it starts from (its interval is the table's). An ordering whose observed mean is not above
+zero needs no n to be shown (there is no gain to detect) and says so.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy import stats
+
+ORDERINGS = (("EO - none", "eo", "none"), ("EO + CD - EO", "eo_cd", "eo"))
+TARGET = 0.8
+N_MAX = 2000
+
+
+def t_power(mean: float, sd: float, n: int, alpha: float = 0.05) -> float:
+    """Power of the two-sided paired t-test on ``n`` pairs whose differences have ``mean`` and ``sd``."""
+    nc = mean / (sd / np.sqrt(n))
+    crit = stats.t.ppf(1 - alpha / 2, n - 1)
+    return float(stats.nct.sf(crit, n - 1, nc) + stats.nct.cdf(-crit, n - 1, nc))
+
+
+def pairs_needed(mean: float, sd: float, target: float = TARGET) -> int | None:
+    """Smallest n whose power reaches ``target`` (None past ``N_MAX`` or without a gain)."""
+    if mean <= 0:
+        return None
+    return next((n for n in range(2, N_MAX + 1) if t_power(mean, sd, n) >= target), None)
+
+
+def pooled_differences(spec: str) -> tuple[str, str, dict[int, float]]:
+    """(task, ordering, {seed: difference}) of a ``--pool`` spec ``TASK:ORDERING=FILE:A-B``."""
+    try:
+        name, source = spec.split("=", 1)
+        task, ordering = name.split(":", 1)
+        path, modes = source.rsplit(":", 1)
+        a, b = modes.split("-")
+    except ValueError:
+        raise SystemExit(f"--pool {spec!r}: expected TASK:ORDERING=FILE:A-B") from None
+    if ordering not in {o for o, _, _ in ORDERINGS}:
+        raise SystemExit(f"--pool {spec!r}: the ordering is one of {', '.join(o for o, _, _ in ORDERINGS)}")
+    data = json.loads(Path(path).read_text())
+    if data.get("task") != task or a not in data.get("scores", {}) or b not in data["scores"]:
+        raise SystemExit(f"--pool {spec!r}: {path} holds no {task} scores of modes {a} and {b}")
+    diffs = np.asarray(data["scores"][a], np.float64) - np.asarray(data["scores"][b], np.float64)
+    return task, ordering, {data["seed"] + i: float(v) for i, v in enumerate(diffs)}
+
+
+def power_rows(folder: Path, pools: list[str] = ()) -> list[dict]:
+    """One record per task and ordering with both rows' cells in ``folder``, with the ``pools``'
+    differences of the seeds the cells do not hold."""
+    extra: dict[tuple[str, str], dict[int, float]] = {}
+    for spec in pools:
+        task, ordering, diffs = pooled_differences(spec)
+        extra.setdefault((task, ordering), {}).update(diffs)
+    cells = folder / "cells" / "table_1"
+    tasks = sorted({p.stem for p in (cells / "none").glob("*.json")})
+    rows = []
+    for task in tasks:
+        for name, a, b in ORDERINGS:
+            fa, fb = cells / a / f"{task}.json", cells / b / f"{task}.json"
+            if not (fa.exists() and fb.exists()):
+                continue
+            ca, cb = json.loads(fa.read_text()), json.loads(fb.read_text())
+            d = np.asarray(ca["scores"], np.float64) - np.asarray(cb["scores"], np.float64)
+            first = ca.get("parts", {}).get("seed", 0)
+            held = set(range(first, first + len(d)))
+            more = [v for seed, v in sorted(extra.get((task, name), {}).items()) if seed not in held]
+            d = np.concatenate([d, more])
+            mean, sd = float(d.mean()), float(d.std(ddof=1))
+            rows.append({"task": task, "ordering": name, "n": len(d), "mean": mean, "sd": sd,
+                         "power": t_power(mean, sd, len(d)) if mean > 0 else None,
+                         "needed": pairs_needed(mean, sd)})
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    out = ["| task | ordering | n | mean difference | sd of the differences | power at n | pairs for 80% power |",
+           "|---|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        power = "no gain" if r["power"] is None else f"{r['power']:.2f}"
+        needed = "no gain" if r["mean"] <= 0 else (f"> {N_MAX}" if r["needed"] is None else str(r["needed"]))
+        out.append(f"| {r['task']} | {r['ordering']} | {r['n']} | {r['mean']:+.4f} | {r['sd']:.4f} | {power} | {needed} |")
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--folder", type=Path, required=True, help="a `diffusebot table` run folder")
+    parser.add_argument("--pool", action="append", default=[], help="TASK:ORDERING=FILE:A-B, more seeds' differences")
+    parser.add_argument("-o", "--output", type=Path)
+    args = parser.parse_args(argv)
+    rows = power_rows(args.folder, args.pool)
+    if not rows:
+        raise SystemExit(f"{args.folder}: no Table 1 cells with both rows of an ordering")
+    text = markdown(rows)
+    print(text, end="")
+    if args.output:
+        args.output.write_text(text)
+
+
+if __name__ == "__main__":
+    main()
