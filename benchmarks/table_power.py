@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from diffusebot_cli.design.stats import paired
+
 ORDERINGS = (("EO - none", "eo", "none"), ("EO + CD - EO", "eo_cd", "eo"))
 TARGET = 0.8
 N_MAX = 2000
@@ -83,19 +85,22 @@ def power_rows(folder: Path, pools: list[str] = ()) -> list[dict]:
             more = [v for seed, v in sorted(extra.get((task, name), {}).items()) if seed not in held]
             d = np.concatenate([d, more])
             mean, sd = float(d.mean()), float(d.std(ddof=1))
-            rows.append({"task": task, "ordering": name, "n": len(d), "mean": mean, "sd": sd,
+            test = paired(d, np.zeros_like(d))
+            rows.append({"task": task, "ordering": name, "n": len(d), "mean": mean, "sd": sd, "ci95": test["ci95"],
+                         "p_t": test["p_t"], "p_wilcoxon": test["p_wilcoxon"],
                          "power": t_power(mean, sd, len(d)) if mean > 0 else None,
                          "needed": pairs_needed(mean, sd)})
     return rows
 
 
 def markdown(rows: list[dict]) -> str:
-    out = ["| task | ordering | n | mean difference | sd of the differences | power at n | pairs for 80% power |",
-           "|---|---|---:|---:|---:|---:|---:|"]
+    out = ["| task | ordering | n | mean difference [95% t interval], p (t / Wilcoxon) | sd of the differences "
+           "| power at n | pairs for 80% power |", "|---|---|---:|---|---:|---:|---:|"]
     for r in rows:
         power = "no gain" if r["power"] is None else f"{r['power']:.2f}"
         needed = "no gain" if r["mean"] <= 0 else (f"> {N_MAX}" if r["needed"] is None else str(r["needed"]))
-        out.append(f"| {r['task']} | {r['ordering']} | {r['n']} | {r['mean']:+.4f} | {r['sd']:.4f} | {power} | {needed} |")
+        diff = f"{r['mean']:+.4f} [{r['ci95'][0]:+.4f}, {r['ci95'][1]:+.4f}], p {r['p_t']:.2g} / {r['p_wilcoxon']:.2g}"
+        out.append(f"| {r['task']} | {r['ordering']} | {r['n']} | {diff} | {r['sd']:.4f} | {power} | {needed} |")
     return "\n".join(out) + "\n"
 
 

@@ -42,8 +42,9 @@ def test_rows_read_both_orderings_of_each_task(tmp_path):
     assert first["power"] == pytest.approx(table_power.t_power(0.1, 0.0547723, 6), rel=1e-5)
     assert first["needed"] == table_power.pairs_needed(0.1, 0.0547723)
     assert second["power"] is None and second["needed"] is None
+    assert first["ci95"][0] < 0.1 < first["ci95"][1] and 0 < first["p_t"] < 0.01
     text = table_power.markdown(rows)
-    assert "| crawling | EO + CD - EO | 6 | -0.0100 | 0.0000 | no gain | no gain |" in text
+    assert "| crawling | EO + CD - EO | 6 | -0.0100 [-0.0100, -0.0100], p " in text and "| no gain | no gain |" in text
 
 
 def test_a_pool_adds_only_the_seeds_the_cells_do_not_hold(tmp_path):
