@@ -84,9 +84,9 @@ def power_rows(folder: Path, pools: list[str] = ()) -> list[dict]:
             held = set(range(first, first + len(d)))
             more = [v for seed, v in sorted(extra.get((task, name), {}).items()) if seed not in held]
             d = np.concatenate([d, more])
-            mean, sd = float(d.mean()), float(d.std(ddof=1))
             test = paired(d, np.zeros_like(d))
-            rows.append({"task": task, "ordering": name, "n": len(d), "mean": mean, "sd": sd, "ci95": test["ci95"],
+            mean, sd = test["mean_diff"], float(d.std(ddof=1))
+            rows.append({"task": task, "ordering": name, "n": test["n"], "mean": mean, "sd": sd, "ci95": test["ci95"],
                          "p_t": test["p_t"], "p_wilcoxon": test["p_wilcoxon"],
                          "power": t_power(mean, sd, len(d)) if mean > 0 else None,
                          "needed": pairs_needed(mean, sd)})
