@@ -9,6 +9,8 @@ once with each variant, in alternating order, on the same random output gradient
 seconds of each variant's backward are summed. Both variants run under the same load at the same
 moments, so their ratio holds on a busy machine; the absolute times do not. Also prints how far
 the two variants' state gradients differ on one frame (float rounding: the compiled bodies differ).
+With ``-o`` the line is appended, and the runs in the file with the same task, profile and frames
+are paired run by run (fused - three loops, CPU seconds: mean, 95% t interval, p).
 """
 
 import argparse
@@ -20,6 +22,7 @@ import taichi as ti
 import torch
 
 import diffusebot_cli.sim._kernels as kernels
+from diffusebot_cli.design.stats import describe, paired
 
 
 @ti.data_oriented
@@ -98,6 +101,11 @@ def main() -> None:
     if args.output:
         with open(args.output, "a") as f:
             f.write(line + "\n")
+        with open(args.output) as f:
+            runs = [r for r in map(json.loads, f) if all(r[k] == result[k] for k in ("task", "profile", "frames"))]
+        if len(runs) > 1:  # the runs so far, paired by run: fused - three loops, CPU s
+            print(f"{len(runs)} runs, fused - three loops:",
+                  describe(paired([r["cpu_s_fused"] for r in runs], [r["cpu_s_three_loops"] for r in runs])))
 
 
 if __name__ == "__main__":
