@@ -11,8 +11,8 @@ For each task it puts next to Table 1's paired differences (EO - none, EO + CD -
   several is chosen on the first seeds, so only the second is an unbiased test). A prompt that is
   ahead on fresh seeds says the prior has a condition that beats null which EO did not find.
 
-    python benchmarks/table_limits.py --folder results/standard --probes results/standard/prompts \
-        -o results/standard/limits.md
+    python benchmarks/table_limits.py --folder results/record_31d2abe6bd36_xeon --probes results/record_31d2abe6bd36_xeon/prompts \
+        -o results/record_31d2abe6bd36_xeon/limits.md
 
 Probe files: ``<probes>/<task>.json`` (seeds 0-19) and ``<probes>/<task>_confirm.json`` (seeds 20-39),
 as ``prompt_conditions.py -o`` writes them. A task without them gets "not measured".
@@ -29,8 +29,8 @@ settings from the table's EO embedding, read from the folder's keyed co-design c
 from other content is refused) against the EO cell, against the EO + CD cell (the recipe's
 settings), and against its own random arm.
 
-    python benchmarks/table_limits.py --window results/standard/placebo/hurdling_t200_fill.json \
-        -o results/standard/limits_window.md
+    python benchmarks/table_limits.py --window results/record_31d2abe6bd36_xeon/placebo/hurdling_t200_fill.json \
+        -o results/record_31d2abe6bd36_xeon/limits_window.md
 
 With ``--table2`` it writes Table 2's limits instead. Per task, the baseline with the largest mean
 and against it:
@@ -46,8 +46,8 @@ and against it:
 and beside them what DiffuseBot's loops add over the prior (EO + CD - none) and what the doubled
 budget adds (twice t_max - t_max).
 
-    python benchmarks/table_limits.py --table2 --folder results/standard --probes results/standard/prompts \
-        -o results/standard/limits_table2.md
+    python benchmarks/table_limits.py --table2 --folder results/record_31d2abe6bd36_xeon --probes results/record_31d2abe6bd36_xeon/prompts \
+        -o results/record_31d2abe6bd36_xeon/limits_table2.md
 """
 
 from __future__ import annotations
@@ -247,7 +247,7 @@ def table2_limits(folder: Path, probes: Path, tasks: tuple[str, ...] = TASKS) ->
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--folder", type=Path, default=Path("results/standard"), help="the table's run folder")
-    parser.add_argument("--probes", type=Path, default=Path("results/standard/prompts"))
+    parser.add_argument("--probes", type=Path, default=Path("results/record_31d2abe6bd36_xeon/prompts"))
     parser.add_argument("--profile", default="standard")
     parser.add_argument("--table2", action="store_true", help="Table 2's limits instead of Table 1's")
     parser.add_argument("--window", type=Path, nargs="+", help="placebo files run with --set: co-design at other settings")

@@ -2,7 +2,7 @@
 at the cells' own n, and the n at which it reaches 80%, both at the observed mean difference and
 spread of the paired differences.
 
-    python benchmarks/table_power.py --folder results/standard_amd/paired_window \
+    python benchmarks/table_power.py --folder results/standard \
         -o results/standard_amd/paired_window/power.md
 
 The cells are ``<folder>/cells/table_1/<row>/<task>.json`` (rows ``none``, ``eo``, ``eo_cd``).

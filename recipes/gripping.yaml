@@ -45,7 +45,7 @@ profiles:
       t_min: 0
       delta_t: 50
       mcmc_steps: 5
-      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (docs/results_log.md)
       kappa: 1.0e+4
       gamma: 0.001
       renorm_scale: 10.0
@@ -53,7 +53,7 @@ profiles:
     # CPU-sized: the stages fill these in as they are measured on a 2-core machine.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
-    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
+    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (docs/results_log.md)
     prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
       # 6 epochs x 6 samples: about 36 robotize + simulate evaluations
@@ -70,42 +70,44 @@ profiles:
       t_min: 0
       delta_t: 100
       mcmc_steps: 2
-      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (docs/results_log.md)
       kappa: 1.0e+4
       gamma: 0.001
       renorm_scale: 10.0
   standard:
-    # quick, with embedding optimisation at 4x its samples per epoch and Table 3's top-k, buffer and batch.
-    # Table 1's cells at this profile (n = 20, 2 cores; docs/RESULTS.md, tenth session): none 0.8 min, EO 6.8 min, EO + CD 10.5 min.
-    # Table 2 at this profile: a baseline cell of 20 attempts 4.1-9.3 min alone, 13-18 min beside other work (twelfth session).
-    # Against the null condition (docs/RESULTS.md, 57ad28c): landing significantly ahead in 2 of 3 runs (p < 1e-4),
-    # crawling in 1 of 3 (p = 0.025; all 3 ahead by mean). About 8-15 min per EO run on 2 cores.
-    # Co-design as quick (Table 4's K = 5, delta_t = 50 would cost 4.5x per sample).
+    # quick's simulation and robotizing with Table 3's top-k, buffer and batch; Eq. 5's paired rule at 12 samples
+    # a condition (132 evaluations a run); co-design from t = 200 every 50 (K = 2) on the fill map, crawling's window
+    # (docs/results_log.md, "Table 1 by `diffusebot table` on one machine"). Cells of 20 seeds, 2-core AMD EPYC, fp32:
+    # none 2.5 min, EO 15.8 min (its embed-opt run included), EO + CD 11.0 min; a Table 2 baseline cell 4.3-10.8 min.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
-    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (RESULTS)
-    prior: {sampler: ddpm, steps: 128}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
+    robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (docs/results_log.md)
+    prior: {sampler: ddpm, steps: 128, precision: fp32}  # DDIM loses legs with our prior: docs/MODEL_CARD.md
     embed_opt:
-      # 6 epochs x 24 samples: about 144 robotize + simulate evaluations
+      # 6 epochs x 12 samples a condition, Eq. 5's paired rule: about 132 robotize + simulate evaluations
       epochs: 6
       buffer_size: 24
-      min_buffer_size: 24
-      samples_per_epoch: 24
+      min_buffer_size: 12
+      samples_per_epoch: 12
       train_iters_per_epoch: 4
       top_k: 6
       batch_size: 6
       learning_rate: 0.05
+      accept: paired  # Eq. 5's step kept only when 12 paired samples say it gains (docs/results_log.md, "Steps sized by evidence")
       # Eq. 5 less the same loss on the epoch's own samples: without it 2 of 3 runs pull c to the corpus's
       # thin-legged tables and fall below null (p <= 9e-4); with it 2 of 3 beat null (p <= 0.003), none
-      # falls below, and each run seed scores as well or better (docs/RESULTS.md, 31782fb); at quick it is
+      # falls below, and each run seed scores as well or better (docs/results_log.md, 31782fb); at quick it is
       # worse in 2 of 3 runs, so quick keeps none
       baseline: fresh
     codesign:
-      t_max: 400
+      # From t = 200 every 50 on the fill map with sigma_scale 1.0, as crawling's (docs/results_log.md, "Table 1 drawn on one
+      # machine" and "Table 1 by `diffusebot table` on one machine")
+      t_max: 200
       t_min: 0
-      delta_t: 100
+      delta_t: 50
       mcmc_steps: 2
-      sigma_scale: 0.1  # Table 4 has 1e-4: with the physics term capped at 10 eps, that moves x_t by ~1e-5 (RESULTS)
+      sigma_scale: 1.0
       kappa: 1.0e+4
       gamma: 0.001
       renorm_scale: 10.0
+      gradient_map: fill

@@ -45,7 +45,8 @@ def test_bad_blocks_are_refused(root, doc, message):
         results_tables.splice(doc, root)
 
 
-def test_results_md_is_in_step_with_the_committed_tables():
-    # fails when a figure in a table block of docs/RESULTS.md is edited by hand, or a committed
+@pytest.mark.parametrize("document", ["RESULTS.md", "results_log.md"])
+def test_the_results_documents_are_in_step_with_the_committed_tables(document):
+    # fails when a figure in a table block of the document is edited by hand, or a committed
     # table file changes without the document being regenerated
-    assert results_tables.main([str(REPO / "docs" / "RESULTS.md"), "--check"]) == 0
+    assert results_tables.main([str(REPO / "docs" / document), "--check"]) == 0

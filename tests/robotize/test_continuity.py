@@ -138,7 +138,7 @@ def test_noise_of_1e4_keeps_the_labels_with_locally_signed_normals(task):
     or the score: each normal's sign is a hard choice at its point, so a near-tie flips it under
     1e-4 of noise (4 of 512 normals on hurdling's seed 4, drawn at an emulated bf16: 1.55% of the
     volume), and on 24 samples drawn at fp32 the volume moved by up to 4.7% and a score by 23%
-    (docs/RESULTS.md). No recipe uses it."""
+    (docs/results_log.md). No recipe uses it."""
     recipe = load_recipe(task, "quick", ["robotize.normals=local_pca"])
     for seed in range(4):
         x, noisy = _shipped_sample_and_noisy(task, seed)

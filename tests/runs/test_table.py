@@ -210,8 +210,9 @@ def test_the_ablation_runs_each_codesign_variant_once_and_reuses_table_1s(tmp_pa
     assert pairs == [("EO + CD", "EO"), ("EO + CD", "post-hoc"), ("EO + CD", "half t_max"), ("EO + CD", "twice t_max")]
     write_table(paper_tables.ablation(run), tmp_path)
     assert len(calls) == 4  # all cached
-    # on another task the sweep starts from that task's t_max (landing's is 150)
-    write_table(select_rows(paper_tables.ablation(run, ("landing",)), ("twice t_max",)), tmp_path)
+    # on another task the sweep starts from that task's t_max (every standard recipe has 200: set 150)
+    landing = paper_tables.OverriddenRun(tmp_path, profile="standard", n=2, sets=("landing:codesign.t_max=150",))
+    write_table(select_rows(paper_tables.ablation(landing, ("landing",)), ("twice t_max",)), tmp_path)
     assert calls[4:] == [(300, False, "landing_t_max300.h5")]
 
 
@@ -436,7 +437,7 @@ def test_cli_check_keys_the_cells_by_the_runs_overrides(run_cli):
     # Table 5's three committed cells: read as they are, stale under another prior.precision
     common = ("--seed", "0", "table", "--check", "--profile", "standard", "--tables", "5", "-o", REPO / "results" / "standard")
     assert run_cli(*common).stdout.splitlines()[-1].startswith("3 of 3 cells would be read")
-    proc = run_cli(*common, "--set", "prior.precision=fp32")
+    proc = run_cli(*common, "--set", "prior.precision=bf16")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[-1].startswith("0 of 3 cells would be read")
     assert all(line.split()[0] == "stale" and "recipe" in line for line in proc.stdout.splitlines()[:-1])

@@ -58,19 +58,19 @@ prior:
   sampler: ddpm
   steps: 128
   guidance_scale: 3.0
-  precision: bf16
+  precision: fp32
 embed_opt:
   epochs: 6
   buffer_size: 24
-  min_buffer_size: 24
-  samples_per_epoch: 24
+  min_buffer_size: 12
+  samples_per_epoch: 12
   train_iters_per_epoch: 4
   top_k: 6
   train_on: topk
   baseline: none
   space: full
   rank: 16
-  accept: none
+  accept: paired
   accept_shrink: 0.5
   accept_margin: 0.0
   batch_size: 6

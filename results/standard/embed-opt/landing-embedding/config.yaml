@@ -62,34 +62,34 @@ prior:
   sampler: ddpm
   steps: 128
   guidance_scale: 3.0
-  precision: bf16
+  precision: fp32
 embed_opt:
   epochs: 6
   buffer_size: 600
-  min_buffer_size: 24
-  samples_per_epoch: 24
+  min_buffer_size: 12
+  samples_per_epoch: 12
   train_iters_per_epoch: 4
   top_k: 12
   train_on: topk
   baseline: none
   space: full
   rank: 16
-  accept: none
+  accept: paired
   accept_shrink: 0.5
   accept_margin: 0.0
   batch_size: 6
   learning_rate: 0.05
   finetune_learning_rate: 0.0001
 codesign:
-  t_max: 150
+  t_max: 200
   t_min: 0
   delta_t: 50
   mcmc_steps: 2
-  sigma_scale: 0.1
+  sigma_scale: 1.0
   kappa: 10000.0
   gamma: 0.0
   renorm_scale: 10.0
-  gradient_map: kernel
+  gradient_map: fill
   reset_controller: false
   finetune_steps: 0
 baseline:
