@@ -1,0 +1,140 @@
+"""Which of a baseline's freedoms carries its optimisation's gain: the shape, the material and
+actuator layout, or the controller?
+
+A Table 2 baseline attempt co-optimises, with the simulator's gradient, every channel of its
+representation (occupancy, stiffness, actuator-group membership) and the controller (Adam at
+``codesign.gamma``). DiffuseBot's co-design moves only the shape (through the diffusion) and the
+controller; its robotizing fixes the actuator layout and the stiffness. This reruns the Table 2
+attempts of one lattice baseline (``particle`` or ``voxel``, whose parameters have one channel
+axis) on the same run seeds with some freedoms held at their random start (their gradient zeroed
+before each Adam step, so Adam leaves them exactly where they began):
+
+* ``shape_control``: occupancy and the controller move; stiffness and membership held;
+* ``shape``: occupancy alone moves (stiffness, membership and the controller held);
+* ``layout_control``: stiffness, membership and the controller move; occupancy held;
+* ``all`` (not run by default): nothing held, which must give the cell's own scores.
+
+Attempt i starts from the same initialisation as the Table 2 cell's attempt i (run seed
+``seed + i``), so each arm pairs seed by seed with the cell (``placebo_table.py``, the cell's
+mode ``cell``):
+
+    python benchmarks/baseline_freedoms.py --task crawling --method voxel --workers 2 \\
+        -o results/standard_amd/baseline_freedoms/crawling_voxel.json
+
+The file holds the key parts of the Table 2 cell it pairs with (recipe, seed, n, code).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import dataclasses
+import functools
+import json
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import torch
+
+from diffusebot_cli.artifacts import atomic_path
+from diffusebot_cli.design.baselines import run as baseline_run
+from diffusebot_cli.design.baselines.simulate import Simulator
+from diffusebot_cli.design.objective import EvalResult
+from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
+
+# arm -> (raw channels held at their start, controller held)
+ARMS = {
+    "all": (slice(0, 0), False),  # nothing held: the Table 2 cell's own attempts (a check of this script)
+    "shape_control": (slice(1, None), False),
+    "shape": (slice(1, None), True),
+    "layout_control": (slice(0, 1), False),
+}
+METHODS = ("particle", "voxel")  # one raw parameter with the channels on axis 1
+
+
+@contextlib.contextmanager
+def holding(channels: slice) -> Iterator[list[tuple[torch.nn.Module, torch.Tensor]]]:
+    """Within it, every representation ``run_baseline`` builds has its raw ``channels`` (axis 1)
+    held: their gradient is zeroed before each Adam step, so Adam never moves them. Yields the
+    list of (representation, its raw parameter at the start) built so far."""
+    build = baseline_run.build_representation
+    built: list[tuple[torch.nn.Module, torch.Tensor]] = []
+
+    def held_build(*args, **kwargs):
+        rep = build(*args, **kwargs)
+        mask = torch.ones_like(rep.raw)
+        mask[:, channels] = 0.0
+        rep.raw.register_hook(lambda g: g * mask)
+        built.append((rep, rep.raw.detach().clone()))
+        return rep
+
+    baseline_run.build_representation = held_build  # what _one_init calls
+    try:
+        yield built
+    finally:
+        baseline_run.build_representation = build
+
+
+def held_score(method: str, recipe: Recipe, simulator: Simulator, seed: int, arm: str) -> EvalResult:
+    """The Table 2 attempt of ``method`` from run seed ``seed`` (``BaselineAttempt``'s), with the
+    freedoms ``arm`` names held at their start."""
+    channels, hold_controller = ARMS[arm]
+    if hold_controller:  # run_baseline builds no controller optimiser at gamma 0
+        recipe = dataclasses.replace(recipe, codesign=dataclasses.replace(recipe.codesign, gamma=0.0))
+    with holding(channels):
+        result = baseline_run.run_baseline(method, recipe, seed=int(seed), inits=1, simulator=simulator)
+    return EvalResult(score=result.score, message=result.failure)
+
+
+class HeldAttempt:
+    """:func:`held_score` as an evaluator for ``evaluate_all`` (the simulator built once per worker)."""
+
+    def __init__(self, method: str, config: dict, arch: str, arm: str):
+        from diffusebot_cli.design.baselines.simulate import TaskSimulator
+        from diffusebot_cli.sim.runtime import check_arch
+
+        self.method, self.recipe, self.arm = method, recipe_from_dict(config), arm
+        self.simulator = TaskSimulator(self.recipe, arch=check_arch(arch))
+
+    def __call__(self, seed: int) -> EvalResult:
+        return held_score(self.method, self.recipe, self.simulator, seed, self.arm)
+
+
+def main() -> None:
+    from diffusebot_cli.runs.cells import TableRun
+    from diffusebot_cli.runs.evaluate import evaluate_all
+
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--task", required=True)
+    parser.add_argument("--method", default="voxel", choices=METHODS)
+    parser.add_argument("--profile", default="standard")
+    parser.add_argument("--seed", type=int, default=0, help="run seed of attempt 0 (Table 2's --seed)")
+    parser.add_argument("--n", type=int, default=20, help="attempts (Table 2's --n)")
+    parser.add_argument("--arms", default="shape_control,shape,layout_control", help=f"some of {', '.join(ARMS)}")
+    parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("-o", "--output", type=Path, required=True)
+    args = parser.parse_args()
+    arms = [a.strip() for a in args.arms.split(",") if a.strip()]
+    unknown = [a for a in arms if a not in ARMS]
+    if unknown:
+        parser.error(f"--arms: unknown {', '.join(unknown)} (expected some of {', '.join(ARMS)})")
+    run = TableRun(args.output.parent, profile=args.profile, n=args.n, seed=args.seed)
+    recipe = run.recipe(args.task)
+    out = {"task": args.task, "profile": args.profile, "seed": args.seed, "n": args.n, "table_folder": None,
+           "method": args.method, "parts": run.key_parts(args.task, None), "scores": {}, "wall_s": {}}
+    for arm in arms:
+        start = time.perf_counter()
+        results = evaluate_all(functools.partial(HeldAttempt, args.method, recipe_to_dict(recipe), recipe.sim.arch, arm),
+                               [args.seed + i for i in range(args.n)], workers=args.workers,
+                               description=f"{args.task}: {args.method}, {arm}")
+        out["scores"][arm] = [r.score for r in results]
+        out["wall_s"][arm] = time.perf_counter() - start
+        print(f"{arm}: mean {sum(out['scores'][arm]) / args.n:.4f} ({out['wall_s'][arm]:.0f} s)", flush=True)
+        args.output.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(args.output) as tmp:  # after every arm, so an interrupted run keeps what it made
+            tmp.write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
