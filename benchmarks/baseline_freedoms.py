@@ -12,7 +12,9 @@ before each Adam step, so Adam leaves them exactly where they began):
 * ``shape_control``: occupancy and the controller move; stiffness and membership held;
 * ``shape``: occupancy alone moves (stiffness, membership and the controller held);
 * ``layout_control``: stiffness, membership and the controller move; occupancy held;
-* ``all`` (not run by default): nothing held, which must give the cell's own scores.
+* ``all`` (not run by default): nothing held, which must give the cell's own scores;
+* ``start``: the attempt's initial design, before any step (``baseline_start.py``'s score), so
+  that arm - start is what an arm's steps added, attempt by attempt.
 
 Attempt i starts from the same initialisation as the Table 2 cell's attempt i (run seed
 ``seed + i``), so each arm pairs seed by seed with the cell (``placebo_table.py``, the cell's
@@ -21,7 +23,8 @@ mode ``cell``):
     python benchmarks/baseline_freedoms.py --task crawling --method voxel --workers 2 \\
         -o results/standard_amd/baseline_freedoms/crawling_voxel.json
 
-The file holds the key parts of the Table 2 cell it pairs with (recipe, seed, n, code).
+The file holds the key parts of the Table 2 cell it pairs with (recipe, seed, n, code); a later
+run with other ``--arms`` adds them to it, and one of other content is refused.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import torch
+from baseline_start import start_score
 
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.baselines import run as baseline_run
@@ -50,6 +54,7 @@ ARMS = {
     "shape": (slice(1, None), True),
     "layout_control": (slice(0, 1), False),
 }
+START = "start"
 METHODS = ("particle", "voxel")  # one raw parameter with the channels on axis 1
 
 
@@ -78,7 +83,9 @@ def holding(channels: slice) -> Iterator[list[tuple[torch.nn.Module, torch.Tenso
 
 def held_score(method: str, recipe: Recipe, simulator: Simulator, seed: int, arm: str) -> EvalResult:
     """The Table 2 attempt of ``method`` from run seed ``seed`` (``BaselineAttempt``'s), with the
-    freedoms ``arm`` names held at their start."""
+    freedoms ``arm`` names held at their start; arm ``start``: its initial design's score."""
+    if arm == START:
+        return start_score(method, recipe, simulator, seed)
     channels, hold_controller = ARMS[arm]
     if hold_controller:  # run_baseline builds no controller optimiser at gamma 0
         recipe = dataclasses.replace(recipe, codesign=dataclasses.replace(recipe.codesign, gamma=0.0))
@@ -111,18 +118,24 @@ def main() -> None:
     parser.add_argument("--profile", default="standard")
     parser.add_argument("--seed", type=int, default=0, help="run seed of attempt 0 (Table 2's --seed)")
     parser.add_argument("--n", type=int, default=20, help="attempts (Table 2's --n)")
-    parser.add_argument("--arms", default="shape_control,shape,layout_control", help=f"some of {', '.join(ARMS)}")
+    parser.add_argument("--arms", default="shape_control,shape,layout_control", help=f"some of {START}, {', '.join(ARMS)}")
     parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("-o", "--output", type=Path, required=True)
     args = parser.parse_args()
     arms = [a.strip() for a in args.arms.split(",") if a.strip()]
-    unknown = [a for a in arms if a not in ARMS]
+    unknown = [a for a in arms if a not in (START, *ARMS)]
     if unknown:
-        parser.error(f"--arms: unknown {', '.join(unknown)} (expected some of {', '.join(ARMS)})")
+        parser.error(f"--arms: unknown {', '.join(unknown)} (expected some of {START}, {', '.join(ARMS)})")
     run = TableRun(args.output.parent, profile=args.profile, n=args.n, seed=args.seed)
     recipe = run.recipe(args.task)
     out = {"task": args.task, "profile": args.profile, "seed": args.seed, "n": args.n, "table_folder": None,
            "method": args.method, "parts": run.key_parts(args.task, None), "scores": {}, "wall_s": {}}
+    if args.output.exists():  # add these arms to the file's, never mix attempts of other content
+        kept = json.loads(args.output.read_text())
+        if any(kept.get(k) != out[k] for k in ("task", "profile", "seed", "n", "method", "parts")):
+            parser.error(f"{args.output} holds attempts of other content (task, method, seed, n or key parts): "
+                         "name another file")
+        out["scores"], out["wall_s"] = kept["scores"], kept["wall_s"]
     for arm in arms:
         start = time.perf_counter()
         results = evaluate_all(functools.partial(HeldAttempt, args.method, recipe_to_dict(recipe), recipe.sim.arch, arm),

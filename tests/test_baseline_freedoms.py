@@ -1,6 +1,7 @@
 """benchmarks/baseline_freedoms.py reruns Table 2 attempts with some freedoms held at their start."""
 
 import importlib.util
+import sys
 
 import numpy as np
 import pytest
@@ -13,6 +14,7 @@ from tests.design.baselines.test_run import StandIn
 
 from .conftest import REPO
 
+sys.path.insert(0, str(REPO / "benchmarks"))  # it imports baseline_start, its sibling
 _spec = importlib.util.spec_from_file_location("baseline_freedoms", REPO / "benchmarks" / "baseline_freedoms.py")
 baseline_freedoms = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(baseline_freedoms)
@@ -24,10 +26,13 @@ def recipe():
 
 
 @pytest.mark.parametrize("method", baseline_freedoms.METHODS)
-def test_holding_nothing_is_the_table_2_attempt_of_the_same_seed(method, recipe):
+def test_holding_nothing_is_the_table_2_attempt_and_start_its_step_0(method, recipe):
     for seed in (0, 5):
         attempt = run_baseline(method, recipe, seed=seed, inits=1, simulator=StandIn())
         assert baseline_freedoms.held_score(method, recipe, StandIn(), seed, "all").score == attempt.score
+        start = baseline_freedoms.held_score(method, recipe, StandIn(), seed, "start").score
+        assert start == pytest.approx(float(attempt.history["score"][0]), abs=1e-6)
+        assert start != pytest.approx(attempt.score, abs=1e-6)
 
 
 @pytest.mark.parametrize("method", baseline_freedoms.METHODS)
