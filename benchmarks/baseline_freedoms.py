@@ -5,9 +5,11 @@ A Table 2 baseline attempt co-optimises, with the simulator's gradient, every ch
 representation (occupancy, stiffness, actuator-group membership) and the controller (Adam at
 ``codesign.gamma``). DiffuseBot's co-design moves only the shape (through the diffusion) and the
 controller; its robotizing fixes the actuator layout and the stiffness. This reruns the Table 2
-attempts of one lattice baseline (``particle`` or ``voxel``, whose parameters have one channel
-axis) on the same run seeds with some freedoms held at their random start (their gradient zeroed
-before each Adam step, so Adam leaves them exactly where they began):
+attempts of one baseline whose design is made from per-site logits (particle, voxel, implicit,
+cppn) on the same run seeds with some freedoms held at their random start: the held channels of
+the logits are the start's at every step, with no gradient through them (for particle and voxel,
+whose logits are per-channel maps of their parameters, those parameters never move; for the
+implicit function and the CPPN the shared network still moves the free channels):
 
 * ``shape_control``: occupancy and the controller move; stiffness and membership held;
 * ``shape``: occupancy alone moves (stiffness, membership and the controller held);
@@ -55,23 +57,28 @@ ARMS = {
     "layout_control": (slice(0, 1), False),
 }
 START = "start"
-METHODS = ("particle", "voxel")  # one raw parameter with the channels on axis 1
+METHODS = ("particle", "voxel", "implicit", "cppn")  # DiffAqua's design is not made from logits
 
 
 @contextlib.contextmanager
 def holding(channels: slice) -> Iterator[list[tuple[torch.nn.Module, torch.Tensor]]]:
-    """Within it, every representation ``run_baseline`` builds has its raw ``channels`` (axis 1)
-    held: their gradient is zeroed before each Adam step, so Adam never moves them. Yields the
-    list of (representation, its raw parameter at the start) built so far."""
+    """Within it, every representation ``run_baseline`` builds gives its start's values on the raw
+    design ``channels`` (axis 1 of ``logits()``) at every step, and no gradient through them; the
+    other channels are its own. Yields the list of (representation, its logits at the start)
+    built so far."""
     build = baseline_run.build_representation
     built: list[tuple[torch.nn.Module, torch.Tensor]] = []
 
     def held_build(*args, **kwargs):
         rep = build(*args, **kwargs)
-        mask = torch.ones_like(rep.raw)
-        mask[:, channels] = 0.0
-        rep.raw.register_hook(lambda g: g * mask)
-        built.append((rep, rep.raw.detach().clone()))
+        own = rep.logits
+        with torch.no_grad():
+            start = own().clone()
+        free = torch.ones(start.shape[1], dtype=start.dtype)
+        free[channels] = 0.0
+        # exactly the start on held channels (0 * x + s) and the own values elsewhere (x + 0 * s)
+        rep.logits = lambda: own() * free + start * (1.0 - free)
+        built.append((rep, start))
         return rep
 
     baseline_run.build_representation = held_build  # what _one_init calls

@@ -41,9 +41,12 @@ def test_held_channels_stay_at_their_start_and_the_others_move(method, recipe):
         with baseline_freedoms.holding(channels) as built:
             run_baseline(method, recipe, seed=3, inits=1, simulator=StandIn())
         (rep, start), = built
-        raw = rep.raw.detach()
-        assert torch.equal(raw[:, channels], start[:, channels])
-        assert not torch.equal(raw[:, moving], start[:, moving])  # the stand-in's loss reaches both
+        with torch.no_grad():
+            logits = rep.logits()
+        assert torch.equal(logits[:, channels], start[:, channels])
+        assert not torch.equal(logits[:, moving], start[:, moving])  # the stand-in's loss reaches both
+        if method in ("particle", "voxel"):  # per-channel maps: the held parameters never moved
+            assert rep.raw.grad is None or not rep.raw.grad[:, channels].any()
     with baseline_freedoms.holding(slice(1, None)) as built:
         pass
     assert built == []  # the builder is restored on leaving
