@@ -136,7 +136,8 @@ def main() -> None:
     run = TableRun(args.output.parent, profile=args.profile, n=args.n, seed=args.seed)
     recipe = run.recipe(args.task)
     out = {"task": args.task, "profile": args.profile, "seed": args.seed, "n": args.n, "table_folder": None,
-           "method": args.method, "parts": run.key_parts(args.task, None), "scores": {}, "wall_s": {}}
+           "method": args.method, "parts": {**run.key_parts(args.task, None), "baseline": args.method},  # the cell's
+           "scores": {}, "wall_s": {}}
     if args.output.exists():  # add these arms to the file's, never mix attempts of other content
         kept = json.loads(args.output.read_text())
         if any(kept.get(k) != out[k] for k in ("task", "profile", "seed", "n", "method", "parts")):
