@@ -41,13 +41,13 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import torch
-from baseline_start import start_score
+from baseline_start import StartScore, start_score
 
 from diffusebot_cli.artifacts import atomic_path
 from diffusebot_cli.design.baselines import run as baseline_run
 from diffusebot_cli.design.baselines.simulate import Simulator
 from diffusebot_cli.design.objective import EvalResult
-from diffusebot_cli.recipes import Recipe, recipe_from_dict, recipe_to_dict
+from diffusebot_cli.recipes import Recipe, recipe_to_dict
 
 # arm -> (raw channels held at their start, controller held)
 ARMS = {
@@ -101,15 +101,12 @@ def held_score(method: str, recipe: Recipe, simulator: Simulator, seed: int, arm
     return EvalResult(score=result.score, message=result.failure)
 
 
-class HeldAttempt:
+class HeldAttempt(StartScore):
     """:func:`held_score` as an evaluator for ``evaluate_all`` (the simulator built once per worker)."""
 
     def __init__(self, method: str, config: dict, arch: str, arm: str):
-        from diffusebot_cli.design.baselines.simulate import TaskSimulator
-        from diffusebot_cli.sim.runtime import check_arch
-
-        self.method, self.recipe, self.arm = method, recipe_from_dict(config), arm
-        self.simulator = TaskSimulator(self.recipe, arch=check_arch(arch))
+        super().__init__(method, config, arch)
+        self.arm = arm
 
     def __call__(self, seed: int) -> EvalResult:
         return held_score(self.method, self.recipe, self.simulator, seed, self.arm)
