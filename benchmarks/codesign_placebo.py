@@ -29,10 +29,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pair_placebo_arms import mode_pairs
 
 from diffusebot_cli.artifacts import read_artifact
 from diffusebot_cli.design.codesign import GRADIENTS
-from diffusebot_cli.design.stats import describe, paired
+from diffusebot_cli.design.stats import describe
 from diffusebot_cli.prior.generate import task_embedding_path
 from diffusebot_cli.recipes import load_recipe
 from diffusebot_cli.runs.cells import TableRun
@@ -94,10 +95,7 @@ def main() -> None:
             print(f"{mode}: mean {np.mean(scores[mode]):.5f} ± {np.std(scores[mode], ddof=1):.5f} ({wall[mode]:.0f} s); "
                   f"RMS score term {terms[mode]['score_term']:.3g}, physics term {terms[mode]['physics_term']:.3g}, "
                   f"controller change per co-design step {terms[mode]['control_change']:.3g}", flush=True)
-            pairs = {f"{a} - {b}": paired(np.array(scores[a]), np.array(scores[b]))
-                     for a, b in (("true", "random"), ("true", "flipped"), ("random", "flipped"), ("true", "none"),
-                                  ("random", "none"), ("none", "null"), ("true", "null"))
-                     if a in scores and b in scores}
+            pairs = mode_pairs(scores)
             result = {"task": args.task, "profile": args.profile, "sets": args.sets, "seed": args.seed, "n": args.n,
                       "table_folder": str(args.table_folder or ""),
                       "embedding": str(args.embedding or ""), "scores": scores, "wall_s": wall, "terms": terms,

@@ -15,6 +15,14 @@ from pathlib import Path
 from diffusebot_cli.design.stats import describe, paired
 
 SAME = ("task", "profile", "seed", "n", "table_folder")
+# the pairs of modes a placebo file reports, where it holds both
+MODE_PAIRS = (("true", "random"), ("true", "flipped"), ("random", "flipped"), ("true", "none"),
+              ("random", "none"), ("none", "null"), ("true", "null"))
+
+
+def mode_pairs(scores: dict[str, list[float]]) -> dict[str, dict]:
+    """``{"A - B": paired(A, B)}`` for the :data:`MODE_PAIRS` of which ``scores`` holds both modes."""
+    return {f"{a} - {b}": paired(scores[a], scores[b]) for a, b in MODE_PAIRS if a in scores and b in scores}
 
 
 def main() -> None:

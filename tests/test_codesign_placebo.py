@@ -2,9 +2,11 @@
 
 import importlib.util
 import json
+import sys
 
 from .conftest import REPO
 
+sys.path.insert(0, str(REPO / "benchmarks"))  # it imports pair_placebo_arms, its sibling
 _spec = importlib.util.spec_from_file_location("codesign_placebo", REPO / "benchmarks" / "codesign_placebo.py")
 codesign_placebo = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(codesign_placebo)
