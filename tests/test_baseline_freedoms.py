@@ -1,8 +1,5 @@
 """benchmarks/baseline_freedoms.py reruns Table 2 attempts with some freedoms held at their start."""
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 import torch
@@ -12,12 +9,9 @@ from diffusebot_cli.recipes import load_recipe
 from tests.design.baselines.test_representations import TINY
 from tests.design.baselines.test_run import StandIn
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-sys.path.insert(0, str(REPO / "benchmarks"))  # it imports baseline_start, its sibling
-_spec = importlib.util.spec_from_file_location("baseline_freedoms", REPO / "benchmarks" / "baseline_freedoms.py")
-baseline_freedoms = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(baseline_freedoms)
+baseline_freedoms = load_benchmark("baseline_freedoms")
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,5 @@
 """benchmarks/baseline_start.py scores the very design each Table 2 attempt starts from."""
 
-import importlib.util
-
 import pytest
 
 from diffusebot_cli.design.baselines.run import run_baseline
@@ -9,11 +7,9 @@ from diffusebot_cli.recipes import load_recipe
 from tests.design.baselines.test_representations import TINY
 from tests.design.baselines.test_run import StandIn
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-_spec = importlib.util.spec_from_file_location("baseline_start", REPO / "benchmarks" / "baseline_start.py")
-baseline_start = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(baseline_start)
+baseline_start = load_benchmark("baseline_start")
 
 
 @pytest.mark.parametrize("method", ["particle", "cppn"])

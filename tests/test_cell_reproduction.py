@@ -1,16 +1,13 @@
 """benchmarks/cell_reproduction.py: a cell is re-drawn only if it was made from this content."""
 
-import importlib.util
 import json
 import sys
 
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-_spec = importlib.util.spec_from_file_location("cell_reproduction", REPO / "benchmarks" / "cell_reproduction.py")
-cell_reproduction = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(cell_reproduction)
+cell_reproduction = load_benchmark("cell_reproduction")
 
 
 def test_a_cell_of_other_content_is_refused_before_any_sampling(tmp_path, monkeypatch):

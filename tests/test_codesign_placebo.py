@@ -1,15 +1,10 @@
 """benchmarks/codesign_placebo.py: the ``null`` mode draws the null condition's samples, ``none`` the embedding's."""
 
-import importlib.util
 import json
-import sys
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-sys.path.insert(0, str(REPO / "benchmarks"))  # it imports pair_placebo_arms, its sibling
-_spec = importlib.util.spec_from_file_location("codesign_placebo", REPO / "benchmarks" / "codesign_placebo.py")
-codesign_placebo = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(codesign_placebo)
+codesign_placebo = load_benchmark("codesign_placebo")
 
 
 def test_null_mode_samples_the_null_condition_and_none_the_embedding(tmp_path, monkeypatch):

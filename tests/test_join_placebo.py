@@ -1,18 +1,13 @@
 """benchmarks/join_placebo.py: chunks of one run join into the run, and only those."""
 
-import importlib.util
 import json
 import math
-import sys
 
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-sys.path.insert(0, str(REPO / "benchmarks"))  # it imports pair_placebo_arms, its sibling
-_spec = importlib.util.spec_from_file_location("join_placebo", REPO / "benchmarks" / "join_placebo.py")
-join_placebo = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(join_placebo)
+join_placebo = load_benchmark("join_placebo")
 
 
 def _chunk(seed, none, true, physics, **recipe):

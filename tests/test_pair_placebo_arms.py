@@ -1,16 +1,13 @@
 """benchmarks/pair_placebo_arms.py: arms pair only over the same seeds, a minus b."""
 
-import importlib.util
 import json
 import sys
 
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-_spec = importlib.util.spec_from_file_location("pair_placebo_arms", REPO / "benchmarks" / "pair_placebo_arms.py")
-pair_placebo_arms = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(pair_placebo_arms)
+pair_placebo_arms = load_benchmark("pair_placebo_arms")
 
 
 def _run(tmp_path, monkeypatch, capsys, a, b):

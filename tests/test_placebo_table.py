@@ -1,17 +1,12 @@
 """benchmarks/placebo_table.py: arms of placebo files pair within a task and only there."""
 
-import importlib.util
 import json
-import sys
 
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-sys.path.insert(0, str(REPO / "benchmarks"))  # it imports pair_placebo_arms, its sibling
-_spec = importlib.util.spec_from_file_location("placebo_table", REPO / "benchmarks" / "placebo_table.py")
-placebo_table = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(placebo_table)
+placebo_table = load_benchmark("placebo_table")
 
 
 def _file(path, task, scores, seed=0):

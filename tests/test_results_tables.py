@@ -1,14 +1,10 @@
 """benchmarks/results_tables.py: RESULTS' table blocks hold the files ``diffusebot table`` wrote."""
 
-import importlib.util
-
 import pytest
 
-from .conftest import REPO
+from .conftest import REPO, load_benchmark
 
-_spec = importlib.util.spec_from_file_location("results_tables", REPO / "benchmarks" / "results_tables.py")
-results_tables = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(results_tables)
+results_tables = load_benchmark("results_tables")
 
 DOC = "intro\n<!-- table: t/table1.md -->\nold figures\n<!-- /table -->\nafter\n"
 

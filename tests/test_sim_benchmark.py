@@ -1,6 +1,5 @@
 """benchmarks/sim.py: ``--arch`` reaches the rows and their tables, and is refused where it cannot run."""
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -9,11 +8,9 @@ import pytest
 
 from diffusebot_cli.sim.runtime import _cuda_available
 
-from .conftest import REPO
+from .conftest import REPO, load_benchmark
 
-_spec = importlib.util.spec_from_file_location("sim_benchmark", REPO / "benchmarks" / "sim.py")
-sim_benchmark = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(sim_benchmark)
+sim_benchmark = load_benchmark("sim", "sim_benchmark")
 
 
 def _task_row(**extra) -> dict:

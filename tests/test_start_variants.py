@@ -1,8 +1,5 @@
 """benchmarks/start_variants.py: its variants change the one property they name."""
 
-import importlib.util
-import sys
-
 import numpy as np
 import pytest
 
@@ -12,12 +9,9 @@ from diffusebot_cli.robotize.actuators import assign_actuators
 from diffusebot_cli.sim.tasks import RobotSpec
 from diffusebot_cli.sim.tasks.balancing import Balancing
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-sys.path.insert(0, str(REPO / "benchmarks"))  # it imports table_limits, its sibling
-_spec = importlib.util.spec_from_file_location("start_variants", REPO / "benchmarks" / "start_variants.py")
-start_variants = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(start_variants)
+start_variants = load_benchmark("start_variants")
 
 
 def _l_shape(spacing: float) -> RobotSpec:

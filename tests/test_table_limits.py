@@ -1,16 +1,13 @@
 """benchmarks/table_limits.py: the best prompt is chosen on the first seeds and tested on fresh ones."""
 
-import importlib.util
 import json
 
 import numpy as np
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-_spec = importlib.util.spec_from_file_location("table_limits", REPO / "benchmarks" / "table_limits.py")
-table_limits = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(table_limits)
+table_limits = load_benchmark("table_limits")
 
 
 def _write_cell(folder, row, task, scores, table="table_1"):

@@ -1,15 +1,12 @@
 """benchmarks/table_power.py: the paired t-test's power and the pairs an ordering needs."""
 
-import importlib.util
 import json
 
 import pytest
 
-from .conftest import REPO
+from .conftest import load_benchmark
 
-_spec = importlib.util.spec_from_file_location("table_power", REPO / "benchmarks" / "table_power.py")
-table_power = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(table_power)
+table_power = load_benchmark("table_power")
 
 
 def test_power_is_alpha_without_an_effect_and_the_textbook_n_with_one():
