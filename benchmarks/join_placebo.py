@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("files", type=Path, nargs="+", help="placebo files, in seed order")
     parser.add_argument("-o", "--output", type=Path, required=True)
     args = parser.parse_args(argv)
-    if args.output in args.files:
+    if args.output.resolve() in [f.resolve() for f in args.files]:
         raise SystemExit(f"-o {args.output}: is one of the files joined")
     joined = join([json.loads(f.read_text()) for f in args.files], [str(f) for f in args.files])
     args.output.write_text(json.dumps(joined, indent=1))
