@@ -2,10 +2,14 @@
 with the Adam step count varied.
 
 Usage: python benchmarks/eo_fit_depth.py [--task crawling] [--profile standard] [--pool 48]
-           [--steps 24,96,384] [--lr 0.05,0.01] [--baseline none] [--n 20] [--workers 2] [-o results/eo_fit_depth.json]
+           [--steps 24,96,384] [--lr 0.05,0.01] [--targets top,random] [--baseline none] [--n 20] [--workers 2]
+           [-o results/eo_fit_depth.json]
 Draws ``--pool`` samples at the null condition (their own seeds, not the evaluation seeds), scores
 them, keeps the recipe's top-k and fits c from the null condition with Eq. 5 (the recipe's batch
-size) at each learning rate, snapshotting c after each count in ``--steps``. For each snapshot: Eq. 5's loss on the top-k
+size) at each learning rate, snapshotting c after each count in ``--steps``. ``--targets random``
+fits the same way to top-k samples of the pool drawn at random instead (seeded), the control
+for the selection: a fit to the best samples that gains no more than a fit to any samples gains
+nothing from their scores. For each snapshot: Eq. 5's loss on the top-k
 and on the bottom-k (fixed t and noise, so the numbers compare; ``--baseline fresh``: less the
 same loss on the pool, ``embed_opt.baseline``), and the scores of the n seeded
 evaluation samples paired with the null condition's (95% t interval, paired t-test, Wilcoxon).
@@ -61,6 +65,15 @@ def mean_gradient(model, points: np.ndarray, c: torch.Tensor, schedule: Schedule
     return total / batches
 
 
+def target_indices(targets: str, scores: np.ndarray, k: int) -> np.ndarray:
+    """Pool indices c is fitted to: the k best (``top``) or k drawn without replacement (``random``)."""
+    if targets == "top":
+        return np.argsort(-scores)[:k]
+    if targets == "random":
+        return np.random.default_rng(POOL_SEED).choice(len(scores), k, replace=False)
+    raise SystemExit(f"--targets: expected top or random, got {targets!r}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--task", default="crawling")
@@ -68,6 +81,7 @@ def main() -> None:
     parser.add_argument("--pool", type=int, default=48)
     parser.add_argument("--steps", default="24,96,384")
     parser.add_argument("--lr", default="0.05,0.01")
+    parser.add_argument("--targets", default="top", help="what c is fitted to: top (the pool's top-k), random (k at random)")
     parser.add_argument("--baseline", default="none", choices=("none", "fresh"))
     parser.add_argument("--n", type=int, default=20)
     parser.add_argument("--workers", type=int, default=2)
@@ -144,16 +158,18 @@ def main() -> None:
         flush=True,
     )
 
-    weights = buffer.training_weights(cfg.top_k, "topk")
     baseline = buffer.points if args.baseline == "fresh" else None
-    for lr in (float(v) for v in args.lr.split(",")):
+    for targets, lr in ((t, float(v)) for t in args.targets.split(",") for v in args.lr.split(",")):
+        chosen = target_indices(targets, scores, cfg.top_k)
+        weights = np.zeros(len(scores))
+        weights[chosen] = 1.0 / len(chosen)
         c = torch.zeros(dim, requires_grad=True)
         opt = torch.optim.Adam([c], lr=lr)
         done = 0
         for steps in (int(s) for s in args.steps.split(",")):
             _train(
                 model,
-                c,
+                lambda: c,
                 opt,
                 buffer,
                 weights,
@@ -168,6 +184,10 @@ def main() -> None:
             eo = run.sample_scores(args.task, cond.numpy())
             r = paired(eo, null)
             fit = {
+                "targets": targets,
+                "target_scores": scores[chosen].tolist(),
+                "loss_targets": fixed_loss(model, buffer.points[chosen], cond, schedule),
+                "loss_targets_null": fixed_loss(model, buffer.points[chosen], null_c, schedule),
                 "lr": lr,
                 "steps": steps,
                 "norm": float(cond.norm()),
@@ -177,9 +197,10 @@ def main() -> None:
                 "vs_null": r,
                 "embedding": cond.tolist(),
             }
-            result["fits"][f"lr {lr:g}, {steps} steps"] = fit
+            result["fits"][f"{targets}, lr {lr:g}, {steps} steps"] = fit
             print(
-                f"lr {lr:g}, {steps} steps: |c| {fit['norm']:.2f}, loss top {fit['loss_top']:.4f} "
+                f"{targets} (mean score {scores[chosen].mean():.4f}), lr {lr:g}, {steps} steps: |c| {fit['norm']:.2f}, "
+                f"loss targets {fit['loss_targets']:.4f} top {fit['loss_top']:.4f} "
                 f"bottom {fit['loss_bottom']:.4f}; mean {np.mean(eo):.5f}; fit - null {describe(r)}",
                 flush=True,
             )
