@@ -57,3 +57,35 @@ def test_a_pool_adds_only_the_seeds_the_cells_do_not_hold(tmp_path):
     assert row["mean"] == pytest.approx((0.1 + 0.05 + 0.15 + 0.1 + 0.1 + 0.2 + 0.3) / 7)
     with pytest.raises(SystemExit, match="holds no landing scores"):
         table_power.power_rows(tmp_path, [f"landing:EO - none={more}:true-none"])
+
+
+def test_power_far_past_the_threshold_is_one_not_nan():
+    # landing's DiffuseBot - particle in the committed cells: noncentrality 15.6, where scipy's
+    # lower tail of the noncentral t is nan
+    assert table_power.t_power(0.0617, 0.0177, 20) == pytest.approx(1.0)
+    assert table_power.pairs_needed(0.0617, 0.0177) == 3
+
+
+def _table2_cell(folder, row, task, scores):
+    path = folder / "cells" / "table_2" / row / f"{task}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps({"scores": scores}))
+
+
+def test_table2_says_where_more_seeds_cannot_make_diffusebot_best(tmp_path):
+    ours = [0.5, 0.6, 0.7, 0.8]
+    for b in table_power.BASELINES:
+        _table2_cell(tmp_path, b, "landing", [s - d for s, d in zip(ours, (0.1, 0.2, 0.1, 0.2))])  # +0.15 each
+        _table2_cell(tmp_path, b, "crawling", [s - d for s, d in zip(ours, (0.1, 0.3, 0.1, 0.3))])
+    _table2_cell(tmp_path, "voxel", "crawling", [s + 0.01 for s in ours])  # ahead of DiffuseBot on every seed
+    _table2_cell(tmp_path, "diffusebot", "landing", ours)
+    _table2_cell(tmp_path, "diffusebot", "crawling", ours)
+    rows = table_power.power_rows(tmp_path, orderings=table_power.TABLE2)
+    assert len(rows) == 10 and {r["ordering"] for r in rows} == {f"DiffuseBot - {b}" for b in table_power.BASELINES}
+    crawl_voxel = next(r for r in rows if r["task"] == "crawling" and r["ordering"] == "DiffuseBot - voxel")
+    assert crawl_voxel["mean"] == pytest.approx(-0.01) and crawl_voxel["needed"] is None
+    summary = table_power.best_summary(rows)
+    assert "| crawling | voxel | no: a baseline is ahead by mean |" in summary
+    # landing: each ordering +0.15 with sd 0.0577 needs the same n, the largest of the five
+    needed = table_power.pairs_needed(0.15, 0.0577350)
+    assert f"| landing | none | yes, at no fewer than {needed} pairs (the cells hold 4) |" in summary
