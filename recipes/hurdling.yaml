@@ -68,7 +68,7 @@ profiles:
     # quick's simulation and robotizing with Table 3's top-k, buffer and batch; Eq. 5's paired rule at 12 samples
     # a condition (132 evaluations a run); co-design from t = 200 every 50 (K = 2) on the fill map, crawling's window
     # (docs/results_log.md, "Table 1 by `diffusebot table` on one machine"). Cells of 20 seeds, 2-core AMD EPYC, fp32:
-    # none 1.9 min, EO 12.8 min (its embed-opt run included), EO + CD 9.1 min; a Table 2 baseline cell 6.5-12.1 min.
+    # none 2.5 min, EO 14.7 min (its embed-opt run included), EO + CD 8.7 min; a Table 2 baseline cell 6.2-10.0 min.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
     robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (docs/results_log.md)
@@ -86,13 +86,16 @@ profiles:
       accept: paired  # Eq. 5's step kept only when 12 paired samples say it gains (docs/results_log.md, "Steps sized by evidence")
     codesign:
       # From t = 200 every 50 on the fill map with sigma_scale 1.0, as crawling's (docs/results_log.md, "Table 1 drawn on one
-      # machine" and "Table 1 by `diffusebot table` on one machine")
+      # machine" and "Table 1 by `diffusebot table` on one machine"), with three times the physics term (kappa 3e4 capped
+      # at 30 RMS(eps), not 1e4 at 10): on seeds 20-39 +0.0139 [+0.0060, +0.0218] (p = 0.0012, n = 20) and ahead of a
+      # random direction of its norm by +0.0228; on Table 1's seeds 0-19 +0.0044 (p = 0.28); over both +0.0092
+      # [+0.0039, +0.0144] (p = 0.0014, n = 40) (docs/results_log.md, "Co-design's physics push on hurdling")
       t_max: 200
       t_min: 0
       delta_t: 50
       mcmc_steps: 2
       sigma_scale: 1.0
-      kappa: 1.0e+4
+      kappa: 3.0e+4
       gamma: 0.001
-      renorm_scale: 10.0
+      renorm_scale: 30.0
       gradient_map: fill
