@@ -69,10 +69,10 @@ profiles:
   standard:
     # quick's simulation and robotizing with Table 3's top-k, buffer and batch; Eq. 5's paired rule at 12 samples
     # a condition (132 evaluations a run); co-design from t = 200 every 50 (K = 2) on the fill map, crawling's window
-    # (docs/results_log.md, "Table 1 by `diffusebot table` on one machine"). Cells of 20 seeds, 2-core AMD EPYC, fp32:
-    # none 2.1 min, EO 13.0 min (its embed-opt run included), EO + CD 12.8 min; a Table 2 baseline cell 6.5-11.1 min.
-    # Table 5: MT 1.9 min, FT 7.6 min (its fine-tuning run included); the ablations: post-hoc 7.5, t_max 100 8.3,
-    # t_max 400 17.8 min.
+    # (docs/results_log.md, "Table 1 by `diffusebot table` on one machine"). Cells of 20 seeds, 2-core AMD EPYC, fp32
+    # (the thirty-second session's recompute): none 1.8 min, EO 14.5 min (its embed-opt run included), EO + CD 12.2 min;
+    # a Table 2 baseline cell 5.5-10.6 min. Table 5: MT 2.0 min, FT 8.8 min (its fine-tuning run included); the
+    # ablations: post-hoc 8.0, t_max 100 10.0, t_max 400 15.3 min.
     sim: {frames: 100, substeps: 17, dt: 2.0e-4, dx: 0.01, particles_per_cell: 2}  # measured: docs/BENCHMARKS.md
     baseline: {inits: 2}  # `baseline`: best of 2 initialisations (one costs ~11 rollouts with gradients); `table` runs one per seed
     robotize: {grid_resolution: 64, sap_iterations: 0}  # plain DPSR: SAP's Adam steps move the surface ~20x as much as the sample (docs/results_log.md)
@@ -92,12 +92,15 @@ profiles:
       # From t = 200 (Fig. 6's sweet spot) every 50, on the fill map, with sigma_scale 1.0 (Table 4 has 1e-4): here
       # the simulator's gradient beats a random direction of its size, +0.015 (p = 0.003, n = 20), and t_max 400
       # every 100 did not (p = 0.96). docs/results_log.md, 970eba4. Same cost: 5 co-design times of K = 2 steps.
+      # Three times the physics term, as hurdling's (kappa 3e4 capped at 30 RMS(eps), not 1e4 at 10): over 1e4 at 10
+      # +0.0099 (p = 0.076, n = 20) on seeds 20-39 and +0.0099 (p = 0.09) on Table 1's seeds 0-19; over both +0.0099
+      # [+0.0023, +0.0175] (p = 0.013, n = 40) (docs/results_log.md, "Co-design's physics push on crawling")
       t_max: 200
       t_min: 0
       delta_t: 50
       mcmc_steps: 2
       sigma_scale: 1.0
-      kappa: 1.0e+4
+      kappa: 3.0e+4
       gamma: 0.01
-      renorm_scale: 10.0
+      renorm_scale: 30.0
       gradient_map: fill

@@ -82,9 +82,9 @@ codesign:
   delta_t: 50
   mcmc_steps: 2
   sigma_scale: 1.0
-  kappa: 10000.0
+  kappa: 30000.0
   gamma: 0.01
-  renorm_scale: 10.0
+  renorm_scale: 30.0
   gradient_map: fill
   reset_controller: false
   finetune_steps: 0
